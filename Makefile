@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 env: $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/sphale run $(CASE) --set output.directory='"$(RUNDIR)"' --overwrite
+	$(BIN)/sphale run $(CASE) --set output.directory=$(RUNDIR) --overwrite
 	$(BIN)/sphale compare $(RUNDIR)
 	@echo "results: $(RUNDIR) (open $(RUNDIR)/run.pvd in ParaView)"
 

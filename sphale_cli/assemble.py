@@ -1,0 +1,114 @@
+"""Case -> solver: the only module that knows both the schema and the kernels.
+
+It builds exactly what the case needs: a Tait case gets no energy column, an inviscid
+one no viscous terms, an Eulerian one a geometry built once.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .case.schema import Case, CartesianParticles, RiemannInitial, TaitEOS, TammannEOS
+from .layouts import cartesian
+from .numerics.eos import STIFFENED, TAIT
+from .numerics.integrate import Domain, Integrator, Mood, ParticleState, Physics
+from .numerics.state import conservative_from_primitive, primitives
+from .problems.riemann import riemann_initial
+
+
+@dataclass
+class Simulation:
+    case: Case
+    physics: Physics
+    mood: Mood
+    domain: Domain
+    integrator: Integrator
+    initial: ParticleState
+
+    @property
+    def n_particles(self) -> int:
+        return self.initial.V.size
+
+    def variables(self) -> list[str]:
+        d = self.physics.dim
+        names = ["rho"] + [f"rho_{c}" for c in "uvw"[:d]]
+        return names + (["rho_E"] if self.case.solves_energy else [])
+
+    def fields(self, state: ParticleState, order: np.ndarray) -> dict[str, np.ndarray]:
+        """The per-particle output fields of a snapshot."""
+        U = state.U
+        prim, p, _ = primitives(U, self.physics.eos_kind, self.physics.eos)
+        d = self.physics.dim
+        out = {
+            "position": state.x.copy(),
+            "density": prim[:, 0].copy(),
+            "velocity": prim[:, 1:1 + d].copy(),
+            "pressure": p,
+            "volume": state.V.copy(),
+            "order": order.astype(np.int8),
+        }
+        if self.case.solves_energy:
+            u2 = (prim[:, 1:1 + d] ** 2).sum(axis=1)
+            out["internal_energy"] = U[:, -1] / U[:, 0] - 0.5 * u2
+        return out
+
+
+def eos_parameters(eos) -> tuple[int, np.ndarray]:
+    if isinstance(eos, TaitEOS):
+        return TAIT, np.array([eos.rho0, eos.c0, eos.gamma, eos.p0])
+    if isinstance(eos, TammannEOS):
+        return STIFFENED, np.array([eos.gamma, eos.pc])
+    raise TypeError(f"no builder for eos kind {eos.kind!r}")
+
+
+def build_particles(case: Case) -> tuple[np.ndarray, np.ndarray]:
+    particles = case.particles
+    if isinstance(particles, CartesianParticles):
+        return cartesian(particles.bounds, particles.counts())
+    raise TypeError(f"no builder for particle layout {particles.layout!r}")
+
+
+def initial_fields(case: Case, x: np.ndarray):
+    init = case.initial
+    if isinstance(init, RiemannInitial):
+        def side(s):
+            return s.density, s.velocity, s.pressure
+        return riemann_initial(x, init.interface, side(init.left), side(init.right))
+    raise TypeError(f"no builder for initial condition {init.kind!r}")
+
+
+def nad_scales(case: Case, U: np.ndarray, eos_kind: int, eos: np.ndarray) -> np.ndarray:
+    """Per conservative variable, the magnitude the absolute NAD tolerance is measured in."""
+    nvar = U.shape[1]
+    if case.mood.nad_scale == "none":
+        return np.ones(nvar)
+    prim, _, c = primitives(U, eos_kind, eos)
+    d = case.case.dimension
+    rho = prim[:, 0]
+    speed = np.sqrt((prim[:, 1:1 + d] ** 2).sum(axis=1))
+    scales = [rho.max()] + [float((rho * (speed + c)).max())] * d
+    if case.solves_energy:
+        scales.append(float(np.abs(U[:, -1]).max()))
+    return np.array(scales)
+
+
+def assemble(case: Case) -> Simulation:
+    dim = case.case.dimension
+    eos_kind, eos = eos_parameters(case.eos)
+    x, V = build_particles(case)
+    rho, velocity, pressure = initial_fields(case, x)
+    U = conservative_from_primitive(rho, velocity, pressure, eos_kind, eos)
+    body_force = np.asarray(case.fluid.body_force or [], dtype=float)
+    if body_force.size and not np.any(body_force):
+        body_force = np.empty(0)
+    physics = Physics(dim=dim, eos_kind=eos_kind, eos=eos, lagrangian=case.frame.kind == "lagrangian",
+                      beta=case.scheme.beta, body_force=body_force, viscosity=case.fluid.viscosity)
+    mood = Mood(cascade=tuple(case.scheme.order_cascade()), enabled=case.mood.enabled, pad=case.mood.pad,
+                nad=case.mood.nad, delta_abs=case.mood.nad_absolute * nad_scales(case, U, eos_kind, eos),
+                delta_rel=case.mood.nad_relative)
+    domain = Domain(lower=np.array([b[0] for b in case.particles.bounds] + [0.0] * (2 - dim)),
+                    period=np.zeros(2))
+    state = ParticleState(x=x, V=V, VU=U * V[:, None])
+    integrator = Integrator(physics, mood, domain, state)
+    return Simulation(case, physics, mood, domain, integrator, state)

@@ -1,0 +1,287 @@
+"""The case file schema: every section, key, default and allowed range of a sphale case.
+
+The models are frozen and forbid unknown keys, so a typo fails at load time with the
+field's dotted path. Field descriptions are the user documentation: ``docgen`` turns
+them into ``docs/case-reference.md``.
+"""
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# --- [case] ---------------------------------------------------------------------------
+class CaseInfo(Section):
+    name: str = Field(description="Short identifier; the default output directory is runs/<name>.",
+                      pattern=r"^[A-Za-z0-9_.\-]+$")
+    description: str = Field("", description="Free text, copied to the run's metadata.")
+    dimension: Literal[1, 2] = Field(description="Spatial dimension D.")
+
+
+# --- [eos] ----------------------------------------------------------------------------
+class TaitEOS(Section):
+    """Barotropic Tait law: p = rho0 c0^2/gamma ((rho/rho0)^gamma - 1) + p0. No energy equation."""
+    kind: Literal["tait"]
+    rho0: PositiveFloat = Field(description="Reference density [kg/m^3].")
+    c0: PositiveFloat = Field(description="Reference sound speed [m/s].")
+    gamma: float = Field(description="Polytropic exponent, > 1.", allow_inf_nan=False)
+    p0: FiniteFloat = Field(0.0, description="Background pressure [Pa].")
+
+    @field_validator("gamma")
+    @classmethod
+    def _gamma_above_one(cls, value: float) -> float:
+        if not value > 1.0:
+            raise ValueError(f"gamma = {value} is not allowed: it must be > 1")
+        return value
+
+
+class TammannEOS(Section):
+    """Stiffened gas: p = (gamma - 1) rho e - gamma pc. Full energy equation."""
+    kind: Literal["tammann"]
+    gamma: float = Field(description="Ratio of specific heats, > 1.", allow_inf_nan=False)
+    pc: FiniteFloat = Field(0.0, ge=0.0, description="Stiffening pressure [Pa], >= 0 (0: ideal gas).")
+
+    @field_validator("gamma")
+    @classmethod
+    def _gamma_above_one(cls, value: float) -> float:
+        if not value > 1.0:
+            raise ValueError(f"gamma = {value} is not allowed: it must be > 1")
+        return value
+
+
+EOS = Annotated[Union[TaitEOS, TammannEOS], Field(discriminator="kind")]
+
+
+# --- [fluid] --------------------------------------------------------------------------
+class Fluid(Section):
+    viscosity: FiniteFloat = Field(0.0, ge=0.0, description="Dynamic viscosity mu [Pa s]; 0 = inviscid "
+                                   "(no viscous flux is computed at all).")
+    body_force: list[FiniteFloat] | None = Field(None, description="Body force per unit mass [m/s^2], "
+                                                 "D components; omitted = none.")
+
+
+# --- [frame] --------------------------------------------------------------------------
+class Frame(Section):
+    kind: Literal["eulerian", "lagrangian"] = Field(
+        description="eulerian: particles fixed, w = 0, neighbours and MLS operators built once; "
+                    "lagrangian: w = u, particles move (eq. 7) and volumes evolve (eq. 6).")
+
+
+# --- [particles] ----------------------------------------------------------------------
+class CartesianParticles(Section):
+    layout: Literal["cartesian"]
+    bounds: list[list[FiniteFloat]] = Field(description="Box [[xmin, xmax], ...] per dimension "
+                                            "(1D also accepts [xmin, xmax]).")
+    count: list[int] | None = Field(None, description="Particles per dimension (1D also accepts an "
+                                    "integer). Give count or spacing, not both.")
+    spacing: PositiveFloat | None = Field(None, description="Particle spacing dx; the count per "
+                                          "dimension is round(length/dx).")
+
+    @field_validator("bounds", mode="before")
+    @classmethod
+    def _flat_bounds(cls, value):
+        if isinstance(value, (list, tuple)) and len(value) == 2 and all(
+                isinstance(v, (int, float)) for v in value):
+            return [list(value)]
+        return value
+
+    @field_validator("count", mode="before")
+    @classmethod
+    def _scalar_count(cls, value):
+        return [value] if isinstance(value, int) else value
+
+    @model_validator(mode="after")
+    def _check(self):
+        for axis, pair in enumerate(self.bounds):
+            if len(pair) != 2 or not pair[1] > pair[0]:
+                raise ValueError(f"bounds[{axis}] = {pair} is not allowed: it must be [lo, hi] with hi > lo")
+        if (self.count is None) == (self.spacing is None):
+            raise ValueError("give exactly one of count or spacing")
+        if self.count is not None:
+            if len(self.count) != len(self.bounds):
+                raise ValueError(f"count = {self.count} has {len(self.count)} entries, "
+                                 f"bounds has {len(self.bounds)}")
+            if any(n < 2 for n in self.count):
+                raise ValueError(f"count = {self.count} is not allowed: at least 2 particles per dimension")
+        return self
+
+    def counts(self) -> list[int]:
+        if self.count is not None:
+            return list(self.count)
+        return [max(2, int(round((hi - lo) / self.spacing))) for lo, hi in self.bounds]
+
+
+Particles = Annotated[Union[CartesianParticles], Field(discriminator="layout")]
+
+
+# --- [initial] ------------------------------------------------------------------------
+class FluidState(Section):
+    density: PositiveFloat = Field(description="Density [kg/m^3], > 0.")
+    velocity: list[FiniteFloat] = Field(description="Velocity [m/s], D components (1D also accepts a number).")
+    pressure: FiniteFloat | None = Field(None, description="Pressure [Pa]; tammann only (Tait derives "
+                                         "it from density).")
+
+    @field_validator("velocity", mode="before")
+    @classmethod
+    def _scalar_velocity(cls, value):
+        return [value] if isinstance(value, (int, float)) else value
+
+
+class RiemannInitial(Section):
+    kind: Literal["riemann"]
+    interface: FiniteFloat = Field(description="x position of the initial discontinuity; x <= interface is left.")
+    left: FluidState
+    right: FluidState
+
+
+Initial = Annotated[Union[RiemannInitial], Field(discriminator="kind")]
+
+
+# --- [scheme] -------------------------------------------------------------------------
+class Scheme(Section):
+    kernel: Literal["cubic_spline"] = Field("cubic_spline", description="SPH kernel (Monaghan-Lattanzio cubic spline, support 2h).")
+    beta: PositiveFloat = Field(2.0, description="h_i = beta V_i^(1/D).")
+    flux: Literal["rusanov"] = Field("rusanov", description="Riemann solver at the midpoints (Rusanov in the moving frame).")
+    order: Literal[1, 2, 3] = Field(3, description="Highest reconstruction order: 1 = first-order "
+                                    "(parachute), 2 = linear, 3 = quadratic Taylor from the MLS Hessian.")
+    cascade: list[Literal[1, 2, 3]] | None = Field(
+        None, description="MOOD order cascade, highest first, ending at 1 (default [order, 1] as in the paper).")
+
+    @model_validator(mode="after")
+    def _check_cascade(self):
+        if self.cascade is not None:
+            c = self.cascade
+            if c[0] != self.order or c[-1] != 1 or any(a <= b for a, b in zip(c, c[1:])):
+                raise ValueError(f"cascade = {c} is not allowed: it must start at order = {self.order}, "
+                                 "decrease strictly and end at 1")
+        return self
+
+    def order_cascade(self) -> list[int]:
+        if self.cascade is not None:
+            return list(self.cascade)
+        return [self.order, 1] if self.order > 1 else [1]
+
+
+# --- [mood] ---------------------------------------------------------------------------
+class Mood(Section):
+    enabled: bool = Field(True, description="A posteriori order detection; off = every particle at scheme.order.")
+    pad: bool = Field(True, description="Physical admissibility detector: finite values, rho > 0, and "
+                      "p + pc > 0 for tammann.")
+    nad: bool = Field(True, description="Numerical admissibility detector (relaxed discrete maximum principle, eqs. 10-11).")
+    nad_absolute: FiniteFloat = Field(1e-4, ge=0.0, description="Absolute NAD tolerance delta_abs "
+                                      "(in units of nad_scale).")
+    nad_relative: FiniteFloat = Field(1e-3, ge=0.0, description="Relative NAD tolerance: delta = "
+                                      "max(delta_abs, nad_relative (max - min)) over the neighbourhood.")
+    nad_scale: Literal["initial_magnitude", "none"] = Field(
+        "initial_magnitude",
+        description="initial_magnitude: delta_abs is multiplied, per conservative variable, by its global "
+                    "magnitude at t = 0 (density: max rho; momentum: max rho(|u| + c); energy: max rho E); "
+                    "none: delta_abs is in SI units as in the paper.")
+
+
+# --- [time] ---------------------------------------------------------------------------
+class Time(Section):
+    end: PositiveFloat = Field(description="Final simulation time [s].")
+    cfl: float = Field(0.4, description="Courant number on h / (c + |u - w|), in (0, 1].")
+    viscous_cfl: float = Field(0.125, description="Viscous limit dt <= viscous_cfl h^2 rho / mu, in (0, 1].")
+    integrator: Literal["ssprk3"] = Field("ssprk3", description="Shu-Osher third-order SSP Runge-Kutta.")
+    max_steps: int = Field(1_000_000, gt=0, description="Stop with an error after this many steps.")
+
+    @field_validator("cfl", "viscous_cfl")
+    @classmethod
+    def _unit_interval(cls, value: float, info) -> float:
+        if not (math.isfinite(value) and 0.0 < value <= 1.0):
+            raise ValueError(f"{info.field_name} = {value} is not allowed: it must lie in (0, 1]")
+        return value
+
+
+# --- [output] -------------------------------------------------------------------------
+class Output(Section):
+    directory: str | None = Field(None, description="Run directory; default runs/<case.name>. An existing "
+                                  "run is never overwritten without --overwrite.")
+    every: PositiveFloat | None = Field(None, description="Snapshot interval in simulation time; snapshots "
+                                        "at t = 0 and at the end are always written.")
+    formats: list[Literal["vtu", "hdf5"]] = Field(["vtu", "hdf5"], description="Snapshot formats.")
+    log_every: int = Field(1, gt=0, description="Write a log.jsonl record every this many steps.")
+
+
+# --- [reference] ----------------------------------------------------------------------
+class ExactRiemannReference(Section):
+    kind: Literal["exact_riemann"]
+
+
+class NoReference(Section):
+    kind: Literal["none"]
+
+
+Reference = Annotated[Union[ExactRiemannReference, NoReference], Field(discriminator="kind")]
+
+
+# --- the case -------------------------------------------------------------------------
+class Case(Section):
+    case: CaseInfo
+    eos: EOS
+    fluid: Fluid = Fluid()
+    frame: Frame
+    particles: Particles
+    initial: Initial
+    scheme: Scheme = Scheme()
+    mood: Mood = Mood()
+    time: Time
+    output: Output = Output()
+    reference: Reference = NoReference(kind="none")
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        dim = self.case.dimension
+        if len(self.particles.bounds) != dim:
+            raise ValueError(f"particles.bounds has {len(self.particles.bounds)} axes but case.dimension = {dim}")
+        if self.fluid.body_force is not None and len(self.fluid.body_force) != dim:
+            raise ValueError(f"fluid.body_force = {self.fluid.body_force} must have {dim} components")
+        if isinstance(self.initial, RiemannInitial):
+            self._check_riemann(self.initial, dim)
+        if isinstance(self.reference, ExactRiemannReference):
+            if dim != 1 or not isinstance(self.initial, RiemannInitial):
+                raise ValueError("reference.kind = 'exact_riemann' needs a 1D case with initial.kind = 'riemann'")
+            if self.fluid.viscosity > 0.0:
+                raise ValueError("reference.kind = 'exact_riemann' is for inviscid flow: fluid.viscosity must be 0")
+        return self
+
+    def _check_riemann(self, init: RiemannInitial, dim: int) -> None:
+        lo, hi = self.particles.bounds[0]
+        if not lo < init.interface < hi:
+            raise ValueError(f"initial.interface = {init.interface} must lie inside particles.bounds[0] = {[lo, hi]}")
+        for side in ("left", "right"):
+            state: FluidState = getattr(init, side)
+            if len(state.velocity) != dim:
+                raise ValueError(f"initial.{side}.velocity = {state.velocity} must have {dim} components")
+            if isinstance(self.eos, TaitEOS) and state.pressure is not None:
+                raise ValueError(f"initial.{side}.pressure = {state.pressure} is not allowed for eos.kind = "
+                                 "'tait': pressure follows from density; remove it")
+            if isinstance(self.eos, TammannEOS):
+                if state.pressure is None:
+                    raise ValueError(f"initial.{side}.pressure is required for eos.kind = 'tammann'")
+                if not state.pressure + self.eos.pc > 0.0:
+                    raise ValueError(f"initial.{side}.pressure = {state.pressure} is not allowed: "
+                                     f"p + pc must be > 0 (pc = {self.eos.pc})")
+
+    # --- derived facts the rest of the code asks for -----------------------------------
+    @property
+    def solves_energy(self) -> bool:
+        return isinstance(self.eos, TammannEOS)
+
+    @property
+    def is_viscous(self) -> bool:
+        return self.fluid.viscosity > 0.0
+
+    def output_directory(self) -> str:
+        return self.output.directory or f"runs/{self.case.name}"

@@ -1,0 +1,4 @@
+"""Particle layouts: positions and volumes for a domain."""
+from .cartesian import cartesian
+
+__all__ = ["cartesian"]

@@ -1,0 +1,1 @@
+"""Numerical kernels: numpy and numba only, no configuration, no files, no printing."""

@@ -1,0 +1,52 @@
+"""Equations of state as plain functions of a kind code and a parameter vector.
+
+TAIT params: (rho0, c0, gamma, p0).  STIFFENED params: (gamma, pc).
+Energy is carried only by the stiffened gas; Tait kernels never touch it.
+"""
+import math
+
+import numba as nb
+import numpy as np
+
+TAIT = 0
+STIFFENED = 1
+
+
+@nb.njit(cache=True)
+def tait_pressure(rho, params):
+    rho0, c0, gamma, p0 = params[0], params[1], params[2], params[3]
+    return rho0 * c0 * c0 / gamma * ((rho / rho0) ** gamma - 1.0) + p0
+
+
+@nb.njit(cache=True)
+def tait_sound_speed(rho, params):
+    rho0, c0, gamma = params[0], params[1], params[2]
+    return c0 * (rho / rho0) ** (0.5 * (gamma - 1.0))
+
+
+@nb.njit(cache=True)
+def tait_density(p, params):
+    rho0, c0, gamma, p0 = params[0], params[1], params[2], params[3]
+    return rho0 * ((p - p0) * gamma / (rho0 * c0 * c0) + 1.0) ** (1.0 / gamma)
+
+
+@nb.njit(cache=True)
+def stiffened_pressure(rho, e, params):
+    gamma, pc = params[0], params[1]
+    return (gamma - 1.0) * rho * e - gamma * pc
+
+
+@nb.njit(cache=True)
+def stiffened_energy(rho, p, params):
+    gamma, pc = params[0], params[1]
+    return (p + gamma * pc) / ((gamma - 1.0) * rho)
+
+
+@nb.njit(cache=True)
+def stiffened_sound_speed(rho, p, params):
+    """NaN where p + pc <= 0: such a state is inadmissible, and NaN makes the detectors see it."""
+    gamma, pc = params[0], params[1]
+    arg = gamma * (p + pc) / rho
+    if arg > 0.0:
+        return math.sqrt(arg)
+    return np.nan

@@ -1,0 +1,232 @@
+"""Third-order SSP Runge-Kutta (Shu-Osher) with the MOOD loop at every stage.
+
+This module only sequences compiled kernels: Python runs a few calls per stage,
+never a loop over particles or pairs.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numba as nb
+import numpy as np
+
+from .mls import build_operators, apply_operators
+from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, local_bounds, neighbourhood
+from .neighbours import find_neighbours
+from .pairs import pair_kernels
+from .rates import compute_rates
+from .state import primitives
+
+# Shu-Osher form: y_{k+1} = a0 y_0 + a1 (y_k + dt L(y_k))
+SSPRK3 = ((0.0, 1.0), (0.75, 0.25), (1.0 / 3.0, 2.0 / 3.0))
+
+
+@dataclass(frozen=True)
+class Physics:
+    dim: int
+    eos_kind: int
+    eos: np.ndarray
+    lagrangian: bool
+    beta: float
+    body_force: np.ndarray = field(default_factory=lambda: np.empty(0))
+    viscosity: float = 0.0
+
+
+@dataclass(frozen=True)
+class Domain:
+    """Box for the cell grid; period[d] > 0 makes direction d periodic with that length."""
+    lower: np.ndarray
+    period: np.ndarray
+
+
+@dataclass(frozen=True)
+class Mood:
+    cascade: tuple[int, ...]
+    enabled: bool = True
+    pad: bool = True
+    nad: bool = True
+    delta_abs: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    delta_rel: float = 1e-3
+
+
+@dataclass
+class ParticleState:
+    """Integrated variables: positions, volumes and the extensive conservative variables V U."""
+    x: np.ndarray
+    V: np.ndarray
+    VU: np.ndarray
+
+    def copy(self) -> "ParticleState":
+        return ParticleState(self.x.copy(), self.V.copy(), self.VU.copy())
+
+    @property
+    def U(self) -> np.ndarray:
+        return self.VU / self.V[:, None]
+
+
+@dataclass
+class StepReport:
+    order: np.ndarray          # lowest PPD each particle used over the step's stages
+    mood_iterations: int       # candidate evaluations beyond the first, summed over stages
+    fallbacks: int             # particles below the highest order at any stage
+
+
+class Instability(RuntimeError):
+    def __init__(self, particle: int, reason: str):
+        self.particle = particle
+        self.reason = reason
+        super().__init__(f"particle {particle}: {reason}")
+
+
+@dataclass
+class Geometry:
+    start: np.ndarray
+    index: np.ndarray
+    disp: np.ndarray
+    dist: np.ndarray
+    kern: np.ndarray
+    gradw: np.ndarray
+    self_kern: np.ndarray
+    grad_w: np.ndarray
+    hess_w: np.ndarray
+    mls_ok: np.ndarray
+    h: np.ndarray
+
+    def as_tuple(self):
+        return (self.start, self.index, self.disp, self.dist, self.kern, self.gradw, self.self_kern)
+
+
+def smoothing_length(V: np.ndarray, beta: float, dim: int) -> np.ndarray:
+    return beta * V ** (1.0 / dim)
+
+
+def build_geometry(x: np.ndarray, V: np.ndarray, physics: Physics, domain: Domain) -> Geometry:
+    """Everything that depends on positions and volumes only."""
+    h = smoothing_length(V, physics.beta, physics.dim)
+    start, index, disp = find_neighbours(x, h, x.shape[0], domain.lower, domain.period)
+    dist, kern, gradw, self_kern = pair_kernels(start, index, disp, h)
+    grad_w, hess_w, ok = build_operators(start, disp, kern, self_kern, h)
+    return Geometry(start, index, disp, dist, kern, gradw, self_kern, grad_w, hess_w, ok, h)
+
+
+@nb.njit(cache=True, parallel=True)
+def _combine(active, a0, a1, dt, x0, V0, VU0, xk, Vk, VUk, dx, dV, dVU, x_out, V_out, VU_out):
+    for m in nb.prange(active.size):
+        i = active[m]
+        V_out[i] = a0 * V0[i] + a1 * (Vk[i] + dt * dV[i])
+        for v in range(VU0.shape[1]):
+            VU_out[i, v] = a0 * VU0[i, v] + a1 * (VUk[i, v] + dt * dVU[i, v])
+        for d in range(x0.shape[1]):
+            x_out[i, d] = a0 * x0[i, d] + a1 * (xk[i, d] + dt * dx[i, d])
+
+
+@nb.njit(cache=True)
+def _lower_orders(flagged, ppd, next_order):
+    for i in flagged:
+        ppd[i] = next_order[ppd[i]]
+
+
+@nb.njit(cache=True, parallel=True)
+def _stable_dt(h, c, prim, dim, lagrangian, viscosity, cfl, viscous_cfl):
+    n = h.size
+    best = np.empty(n)
+    for i in nb.prange(n):
+        speed = c[i]
+        if not lagrangian:
+            u2 = 0.0
+            for d in range(dim):
+                u2 += prim[i, 1 + d] * prim[i, 1 + d]
+            speed += np.sqrt(u2)
+        dt = cfl * h[i] / speed
+        if viscosity > 0.0:
+            dt = min(dt, viscous_cfl * h[i] * h[i] * prim[i, 0] / viscosity)
+        best[i] = dt
+    return best.min()
+
+
+class Integrator:
+    """Advances a ParticleState by one SSP-RK3 step; the Eulerian frame builds its geometry once."""
+
+    def __init__(self, physics: Physics, mood: Mood, domain: Domain, state: ParticleState):
+        self.physics = physics
+        self.mood = mood
+        self.domain = domain
+        self.top_order = mood.cascade[0]
+        self.lowest_order = mood.cascade[-1]
+        self.next_order = np.arange(4, dtype=np.int8)
+        for high, low in zip(mood.cascade, mood.cascade[1:]):
+            self.next_order[high] = low
+        self.with_hessian = self.top_order >= 3
+        self.physics_tuple = (physics.eos_kind, physics.eos, physics.lagrangian, physics.body_force)
+        self.fixed_geometry = None if physics.lagrangian else build_geometry(state.x, state.V, physics, domain)
+        n, nvar = state.VU.shape
+        self._dVU = np.zeros((n, nvar))
+        self._dV = np.zeros(n)
+        self._dx = np.zeros((n, physics.dim))
+
+    def geometry(self, state: ParticleState) -> Geometry:
+        if self.fixed_geometry is not None:
+            return self.fixed_geometry
+        return build_geometry(state.x, state.V, self.physics, self.domain)
+
+    def stable_dt(self, state: ParticleState, cfl: float, viscous_cfl: float) -> float:
+        prim, _, c = primitives(state.U, self.physics.eos_kind, self.physics.eos)
+        h = smoothing_length(state.V, self.physics.beta, self.physics.dim)
+        return float(_stable_dt(h, c, prim, self.physics.dim, self.physics.lagrangian,
+                                self.physics.viscosity, cfl, viscous_cfl))
+
+    def step(self, state: ParticleState, dt: float) -> tuple[ParticleState, StepReport]:
+        y0 = state
+        yk = state
+        order = np.full(state.V.size, self.top_order, dtype=np.int8)
+        iterations = 0
+        for a0, a1 in SSPRK3:
+            yk, ppd, extra = self._stage(y0, yk, dt, a0, a1)
+            np.minimum(order, ppd, out=order)
+            iterations += extra
+        self._wrap_periodic(yk.x)
+        particle, code = first_inadmissible(yk.VU, yk.V, yk.x, self.physics.eos_kind, self.physics.eos)
+        if code != PAD_OK:
+            raise Instability(int(particle), PAD_REASONS[code])
+        fallbacks = int(np.count_nonzero(order < self.top_order))
+        return yk, StepReport(order, iterations, fallbacks)
+
+    def _stage(self, y0: ParticleState, yk: ParticleState, dt: float, a0: float, a1: float):
+        geo = self.geometry(yk)
+        n = yk.V.size
+        Uk = yk.U
+        prim, p, c = primitives(Uk, self.physics.eos_kind, self.physics.eos)
+        slopes = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, self.with_hessian)
+        ppd = np.where(geo.mls_ok, self.top_order, self.lowest_order).astype(np.int8)
+        fields = (prim, Uk, yk.V, p, c)
+        rates = (self._dVU, self._dV, self._dx)
+        out = ParticleState(np.empty_like(yk.x), np.empty_like(yk.V), np.empty_like(yk.VU))
+        everyone = np.arange(n)
+
+        def evaluate(active):
+            compute_rates(active, ppd, geo.as_tuple(), fields, slopes, self.physics_tuple, rates)
+            _combine(active, a0, a1, dt, y0.x, y0.V, y0.VU, yk.x, yk.V, yk.VU,
+                     self._dx, self._dV, self._dVU, out.x, out.V, out.VU)
+
+        evaluate(everyone)
+        extra = 0
+        mood = self.mood
+        if mood.enabled and self.top_order > self.lowest_order:
+            lower, upper = local_bounds(geo.start, geo.index, Uk)
+            check = everyone
+            while True:
+                flagged = detect(check, ppd, self.lowest_order, out.VU, out.V, out.x, lower, upper,
+                                 mood.delta_abs, mood.delta_rel, mood.pad, mood.nad,
+                                 self.physics.eos_kind, self.physics.eos)
+                if flagged.size == 0:
+                    break
+                _lower_orders(flagged, ppd, self.next_order)
+                check = neighbourhood(flagged, geo.start, geo.index, n)
+                evaluate(check)
+                extra += 1
+        return out, ppd, extra
+
+    def _wrap_periodic(self, x: np.ndarray) -> None:
+        for d, period in enumerate(self.domain.period[: x.shape[1]]):
+            if period > 0.0:
+                x[:, d] = self.domain.lower[d] + np.mod(x[:, d] - self.domain.lower[d], period)

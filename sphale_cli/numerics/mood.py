@@ -1,0 +1,116 @@
+"""MOOD detectors (paper sec. 4): physical (PAD) and numerical (NAD) admissibility.
+
+The NAD is the relaxed discrete maximum principle of eqs. 10-11 on every conservative
+variable, against the solution the Runge-Kutta stage started from, over the particle
+and its neighbours.
+"""
+import numba as nb
+import numpy as np
+
+from .eos import STIFFENED
+
+PAD_OK = 0
+PAD_NOT_FINITE = 1
+PAD_DENSITY = 2
+PAD_PRESSURE = 3  # p + pc <= 0 (stiffened gas)
+PAD_VOLUME = 4
+PAD_REASONS = {PAD_NOT_FINITE: "non-finite value", PAD_DENSITY: "density <= 0",
+               PAD_PRESSURE: "p + pc <= 0 (no real sound speed)", PAD_VOLUME: "volume <= 0"}
+
+
+@nb.njit(cache=True, parallel=True)
+def local_bounds(start, index, U):
+    """Per particle and variable: min and max of U over the particle and its neighbours."""
+    n = start.size - 1
+    nvar = U.shape[1]
+    lower = np.empty((n, nvar))
+    upper = np.empty((n, nvar))
+    for i in nb.prange(n):
+        for v in range(nvar):
+            lo = U[i, v]
+            hi = U[i, v]
+            for k in range(start[i], start[i + 1]):
+                x = U[index[k], v]
+                lo = min(lo, x)
+                hi = max(hi, x)
+            lower[i, v] = lo
+            upper[i, v] = hi
+    return lower, upper
+
+
+@nb.njit(cache=True, inline="always")
+def admissibility(i, VU, V, x, eos_kind, eos):
+    """PAD code of the state of particle i (PAD_OK when admissible)."""
+    nvar = VU.shape[1]
+    if not np.isfinite(V[i]):
+        return PAD_NOT_FINITE
+    for v in range(nvar):
+        if not np.isfinite(VU[i, v]):
+            return PAD_NOT_FINITE
+    for a in range(x.shape[1]):
+        if not np.isfinite(x[i, a]):
+            return PAD_NOT_FINITE
+    if V[i] <= 0.0:
+        return PAD_VOLUME
+    rho = VU[i, 0] / V[i]
+    if rho <= 0.0:
+        return PAD_DENSITY
+    if eos_kind == STIFFENED:
+        gamma, pc = eos[0], eos[1]
+        dim = nvar - 2
+        kinetic = 0.0
+        for a in range(dim):
+            kinetic += VU[i, 1 + a] * VU[i, 1 + a]
+        rho_e = (VU[i, nvar - 1] - 0.5 * kinetic / VU[i, 0]) / V[i]
+        if not (gamma - 1.0) * (rho_e - pc) > 0.0:
+            return PAD_PRESSURE
+    return PAD_OK
+
+
+@nb.njit(cache=True)
+def first_inadmissible(VU, V, x, eos_kind, eos):
+    """(particle, PAD code) of the first inadmissible particle, or (-1, PAD_OK)."""
+    for i in range(V.size):
+        code = admissibility(i, VU, V, x, eos_kind, eos)
+        if code != PAD_OK:
+            return i, code
+    return -1, PAD_OK
+
+
+@nb.njit(cache=True, parallel=True)
+def detect(candidates, ppd, lowest, VU, V, x, lower, upper, delta_abs, delta_rel, use_pad, use_nad,
+           eos_kind, eos):
+    """Indices among candidates whose order can still drop (ppd > lowest) and whose state fails a detector."""
+    m = candidates.size
+    flag = np.zeros(m, dtype=np.bool_)
+    nvar = VU.shape[1]
+    for a in nb.prange(m):
+        i = candidates[a]
+        if ppd[i] <= lowest:
+            continue
+        if use_pad and admissibility(i, VU, V, x, eos_kind, eos) != PAD_OK:
+            flag[a] = True
+            continue
+        if use_nad:
+            for v in range(nvar):
+                value = VU[i, v] / V[i]
+                delta = max(delta_abs[v], delta_rel * (upper[i, v] - lower[i, v]))
+                if value < lower[i, v] - delta or value > upper[i, v] + delta:
+                    flag[a] = True
+                    break
+            if not np.isfinite(VU[i, 0] / V[i]):
+                flag[a] = True
+    return candidates[flag]
+
+
+@nb.njit(cache=True)
+def neighbourhood(particles, start, index, n):
+    """The particles and all their neighbours, sorted, without repeats."""
+    mark = np.zeros(n, dtype=np.bool_)
+    for i in particles:
+        mark[i] = True
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if j < n:
+                mark[j] = True
+    return np.nonzero(mark)[0]

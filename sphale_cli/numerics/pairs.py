@@ -1,0 +1,29 @@
+"""Kernel values and gradient magnitudes on the neighbour entries (depend on positions and h only)."""
+import numba as nb
+import numpy as np
+
+from .kernels import kernel_derivative, kernel_value
+
+
+@nb.njit(cache=True, parallel=True)
+def pair_kernels(start, index, disp, h):
+    """distance, W(r, h_ij), |grad W| per entry, and W(0, h_i) per particle."""
+    n = start.size - 1
+    dim = disp.shape[1]
+    nnz = disp.shape[0]
+    dist = np.empty(nnz)
+    kern = np.empty(nnz)
+    gradw = np.empty(nnz)
+    self_kern = np.empty(n)
+    for i in nb.prange(n):
+        self_kern[i] = kernel_value(0.0, h[i], dim)
+        for k in range(start[i], start[i + 1]):
+            r2 = 0.0
+            for d in range(dim):
+                r2 += disp[k, d] * disp[k, d]
+            r = np.sqrt(r2)
+            hij = 0.5 * (h[i] + h[index[k]])
+            dist[k] = r
+            kern[k] = kernel_value(r, hij, dim)
+            gradw[k] = -kernel_derivative(r, hij, dim)
+    return dist, kern, gradw, self_kern

@@ -1,0 +1,180 @@
+"""SPH-ALE semi-discrete rates (paper eqs. 5-7) with per-pair reconstruction order.
+
+For particle i and neighbour j the Riemann problem sits at the midpoint. The pair
+flux is always evaluated with the lower-index particle as the left state, so both
+partners compute bit-identical numbers and the pair exchange is exactly antisymmetric
+(the scheme is conservative wherever the zero-order term sum_j V_j grad W_ij vanishes).
+Rates are computed only for the particles listed in ``active``: MOOD recomputes the
+neighbourhood of flagged particles, nothing else.
+
+Tuples group the arrays (structure of arrays):
+  geometry = (start, index, disp, dist, kern, gradw, self_kern)
+  fields   = (prim, U, V, p, c)             prim = (rho, u[, p]),  U = (rho, rho u[, rho E])
+  slopes   = (grad, hess)                   MLS derivatives of prim
+  physics  = (eos_kind, eos, lagrangian, body_force)
+  rates    = (dVU, dV, dx)
+"""
+import numba as nb
+import numpy as np
+
+from .eos import STIFFENED, stiffened_energy, stiffened_sound_speed, tait_pressure, tait_sound_speed
+
+
+@nb.njit(cache=True, inline="always")
+def _reconstruct(prim, grad, hess, side, var, d, dim, order):
+    value = prim[side, var]
+    if order >= 2:
+        for a in range(dim):
+            value += grad[side, var, a] * d[a]
+    if order >= 3:
+        if dim == 1:
+            value += 0.5 * hess[side, var, 0] * d[0] * d[0]
+        else:
+            value += (0.5 * hess[side, var, 0] * d[0] * d[0] + hess[side, var, 1] * d[0] * d[1]
+                      + 0.5 * hess[side, var, 2] * d[1] * d[1])
+    return value
+
+
+@nb.njit(cache=True, inline="always")
+def _closure(q, dim, eos_kind, eos):
+    """From reconstructed primitives q = (rho, u[, p]): pressure, sound speed, rho E (0 for Tait)."""
+    rho = q[0]
+    if eos_kind == STIFFENED:
+        p = q[dim + 1]
+        if rho <= 0.0:
+            return p, np.nan, np.nan
+        u2 = 0.0
+        for a in range(dim):
+            u2 += q[1 + a] * q[1 + a]
+        rho_e_total = rho * (stiffened_energy(rho, p, eos) + 0.5 * u2)
+        return p, stiffened_sound_speed(rho, p, eos), rho_e_total
+    if rho <= 0.0:
+        return np.nan, np.nan, 0.0
+    return tait_pressure(rho, eos), tait_sound_speed(rho, eos), 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _normal_flux(q, p, rho_e_total, n, wn, dim, energy, out):
+    """H(U, w) . n = F(U) . n - (w . n) U for the state q."""
+    rho = q[0]
+    un = 0.0
+    for a in range(dim):
+        un += q[1 + a] * n[a]
+    rel = un - wn
+    out[0] = rho * rel
+    for a in range(dim):
+        out[1 + a] = rho * q[1 + a] * rel + p * n[a]
+    if energy:
+        out[dim + 1] = rho_e_total * rel + p * un
+    return un
+
+
+@nb.njit(cache=True, inline="always")
+def _conservative(q, rho_e_total, dim, energy, out):
+    out[0] = q[0]
+    for a in range(dim):
+        out[1 + a] = q[0] * q[1 + a]
+    if energy:
+        out[dim + 1] = rho_e_total
+
+
+@nb.njit(cache=True, parallel=True)
+def compute_rates(active, ppd, geometry, fields, slopes, physics, rates):
+    start, index, disp, dist, kern, gradw, self_kern = geometry
+    prim, U, V, p, c = fields
+    grad, hess = slopes
+    eos_kind, eos, lagrangian, body_force = physics
+    dVU, dV, dx = rates
+    dim = disp.shape[1]
+    nvar = U.shape[1]
+    nprim = prim.shape[1]
+    energy = eos_kind == STIFFENED
+    has_force = body_force.size > 0
+    for a_i in nb.prange(active.size):
+        i = active[a_i]
+        d = np.empty(dim)
+        n = np.empty(dim)
+        qL = np.empty(nprim)
+        qR = np.empty(nprim)
+        uL = np.empty(nvar)
+        uR = np.empty(nvar)
+        hL = np.empty(nvar)
+        hR = np.empty(nvar)
+        acc = np.zeros(nvar)         # sum_j 2 V_j |grad W| (G . n_ij)
+        zero_order = np.zeros(dim)   # sum_j 2 V_j grad W_ij
+        dvol = 0.0
+        shepard_num = np.zeros(dim)
+        shepard_den = V[i] * self_kern[i]
+        for a in range(dim):
+            shepard_num[a] = shepard_den * prim[i, 1 + a]
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            r = dist[k]
+            if r <= 0.0:
+                continue
+            lo, hi, sign = (i, j, 1.0) if i < j else (j, i, -1.0)
+            # n from lo to hi; disp[k] is r_j - r_i
+            for a in range(dim):
+                n[a] = sign * disp[k, a] / r
+                d[a] = 0.5 * sign * disp[k, a]
+            order = min(ppd[i], ppd[j])
+            for v in range(nprim):
+                qL[v] = _reconstruct(prim, grad, hess, lo, v, d, dim, order)
+            for a in range(dim):
+                d[a] = -d[a]
+            for v in range(nprim):
+                qR[v] = _reconstruct(prim, grad, hess, hi, v, d, dim, order)
+            pL, cL, eL = _closure(qL, dim, eos_kind, eos)
+            pR, cR, eR = _closure(qR, dim, eos_kind, eos)
+            wn = 0.0
+            if lagrangian:
+                for a in range(dim):
+                    wn += 0.5 * (qL[1 + a] + qR[1 + a]) * n[a]
+            unL = _normal_flux(qL, pL, eL, n, wn, dim, energy, hL)
+            unR = _normal_flux(qR, pR, eR, n, wn, dim, energy, hR)
+            _conservative(qL, eL, dim, energy, uL)
+            _conservative(qR, eR, dim, energy, uR)
+            speed = max(abs(unL - wn) + cL, abs(unR - wn) + cR)
+            weight = 2.0 * V[j] * gradw[k]
+            for v in range(nvar):
+                g = 0.5 * (hL[v] + hR[v]) - 0.5 * speed * (uR[v] - uL[v])
+                acc[v] += weight * sign * g
+            for a in range(dim):
+                zero_order[a] += weight * sign * n[a]
+            if lagrangian:
+                # (w_ij - w_i) . n_ij with n_ij = sign n
+                wi_n = 0.0
+                for a in range(dim):
+                    wi_n += prim[i, 1 + a] * n[a]
+                dvol += weight * sign * (wn - wi_n)
+                wk = V[j] * kern[k]
+                shepard_den += wk
+                for a in range(dim):
+                    shepard_num[a] += wk * prim[j, 1 + a]
+        # zero-order consistency term H_i . sum_j 2 V_j grad W_ij
+        rho = prim[i, 0]
+        un_i = 0.0
+        for a in range(dim):
+            un_i += prim[i, 1 + a] * zero_order[a]
+        rel = 0.0 if lagrangian else un_i
+        h_i0 = rho * rel
+        dVU[i, 0] = -V[i] * (acc[0] - h_i0)
+        for a in range(dim):
+            h_ia = rho * prim[i, 1 + a] * rel + p[i] * zero_order[a]
+            dVU[i, 1 + a] = -V[i] * (acc[1 + a] - h_ia)
+        if energy:
+            h_ie = U[i, nvar - 1] * rel + p[i] * un_i
+            dVU[i, nvar - 1] = -V[i] * (acc[nvar - 1] - h_ie)
+        if has_force:
+            for a in range(dim):
+                dVU[i, 1 + a] += V[i] * rho * body_force[a]
+                if energy:
+                    dVU[i, nvar - 1] += V[i] * rho * body_force[a] * prim[i, 1 + a]
+        if lagrangian:
+            dV[i] = V[i] * dvol
+            for a in range(dim):
+                dx[i, a] = shepard_num[a] / shepard_den
+        else:
+            dV[i] = 0.0
+            for a in range(dim):
+                dx[i, a] = 0.0

@@ -1,0 +1,1 @@
+"""Initial conditions by name: each maps positions to (density, velocity, pressure or None)."""
