@@ -17,7 +17,8 @@ Tuples group the arrays (structure of arrays):
 import numba as nb
 import numpy as np
 
-from .eos import STIFFENED, stiffened_energy, stiffened_sound_speed, tait_pressure, tait_sound_speed
+from .eos import STIFFENED
+from .flux import rusanov
 
 
 @nb.njit(cache=True, inline="always")
@@ -33,49 +34,6 @@ def _reconstruct(prim, grad, hess, side, var, d, dim, order):
             value += (0.5 * hess[side, var, 0] * d[0] * d[0] + hess[side, var, 1] * d[0] * d[1]
                       + 0.5 * hess[side, var, 2] * d[1] * d[1])
     return value
-
-
-@nb.njit(cache=True, inline="always")
-def _closure(q, dim, eos_kind, eos):
-    """From reconstructed primitives q = (rho, u[, p]): pressure, sound speed, rho E (0 for Tait)."""
-    rho = q[0]
-    if eos_kind == STIFFENED:
-        p = q[dim + 1]
-        if rho <= 0.0:
-            return p, np.nan, np.nan
-        u2 = 0.0
-        for a in range(dim):
-            u2 += q[1 + a] * q[1 + a]
-        rho_e_total = rho * (stiffened_energy(rho, p, eos) + 0.5 * u2)
-        return p, stiffened_sound_speed(rho, p, eos), rho_e_total
-    if rho <= 0.0:
-        return np.nan, np.nan, 0.0
-    return tait_pressure(rho, eos), tait_sound_speed(rho, eos), 0.0
-
-
-@nb.njit(cache=True, inline="always")
-def _normal_flux(q, p, rho_e_total, n, wn, dim, energy, out):
-    """H(U, w) . n = F(U) . n - (w . n) U for the state q."""
-    rho = q[0]
-    un = 0.0
-    for a in range(dim):
-        un += q[1 + a] * n[a]
-    rel = un - wn
-    out[0] = rho * rel
-    for a in range(dim):
-        out[1 + a] = rho * q[1 + a] * rel + p * n[a]
-    if energy:
-        out[dim + 1] = rho_e_total * rel + p * un
-    return un
-
-
-@nb.njit(cache=True, inline="always")
-def _conservative(q, rho_e_total, dim, energy, out):
-    out[0] = q[0]
-    for a in range(dim):
-        out[1 + a] = q[0] * q[1 + a]
-    if energy:
-        out[dim + 1] = rho_e_total
 
 
 @nb.njit(cache=True, parallel=True)
@@ -96,8 +54,7 @@ def compute_rates(active, ppd, geometry, fields, slopes, physics, rates):
         n = np.empty(dim)
         qL = np.empty(nprim)
         qR = np.empty(nprim)
-        uL = np.empty(nvar)
-        uR = np.empty(nvar)
+        g = np.empty(nvar)
         hL = np.empty(nvar)
         hR = np.empty(nvar)
         acc = np.zeros(nvar)         # sum_j 2 V_j |grad W| (G . n_ij)
@@ -124,21 +81,14 @@ def compute_rates(active, ppd, geometry, fields, slopes, physics, rates):
                 d[a] = -d[a]
             for v in range(nprim):
                 qR[v] = _reconstruct(prim, grad, hess, hi, v, d, dim, order)
-            pL, cL, eL = _closure(qL, dim, eos_kind, eos)
-            pR, cR, eR = _closure(qR, dim, eos_kind, eos)
             wn = 0.0
             if lagrangian:
                 for a in range(dim):
                     wn += 0.5 * (qL[1 + a] + qR[1 + a]) * n[a]
-            unL = _normal_flux(qL, pL, eL, n, wn, dim, energy, hL)
-            unR = _normal_flux(qR, pR, eR, n, wn, dim, energy, hR)
-            _conservative(qL, eL, dim, energy, uL)
-            _conservative(qR, eR, dim, energy, uR)
-            speed = max(abs(unL - wn) + cL, abs(unR - wn) + cR)
+            rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g)
             weight = 2.0 * V[j] * gradw[k]
             for v in range(nvar):
-                g = 0.5 * (hL[v] + hR[v]) - 0.5 * speed * (uR[v] - uL[v])
-                acc[v] += weight * sign * g
+                acc[v] += weight * sign * g[v]
             for a in range(dim):
                 zero_order[a] += weight * sign * n[a]
             if lagrangian:

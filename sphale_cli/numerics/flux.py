@@ -1,0 +1,67 @@
+"""Riemann solvers at a pair midpoint, one contract: normal flux G . n from two reconstructed states.
+
+States are primitives q = (rho, u[, p]) on the two sides of the interface; n points
+from the left (lower-index) particle to the right one; wn = w_ij . n is the normal
+speed of the moving frame. The result is written to ``out`` (conservative rows).
+"""
+import numba as nb
+import numpy as np
+
+from .eos import STIFFENED, stiffened_energy, stiffened_sound_speed, tait_pressure, tait_sound_speed
+
+
+@nb.njit(cache=True, inline="always")
+def closure(q, dim, eos_kind, eos):
+    """(p, c, rho E) of primitives q; rho E is 0 for Tait; NaN sound speed marks an inadmissible state."""
+    rho = q[0]
+    if eos_kind == STIFFENED:
+        p = q[dim + 1]
+        if rho <= 0.0:
+            return p, np.nan, np.nan
+        u2 = 0.0
+        for a in range(dim):
+            u2 += q[1 + a] * q[1 + a]
+        return p, stiffened_sound_speed(rho, p, eos), rho * (stiffened_energy(rho, p, eos) + 0.5 * u2)
+    if rho <= 0.0:
+        return np.nan, np.nan, 0.0
+    return tait_pressure(rho, eos), tait_sound_speed(rho, eos), 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def normal_flux(q, p, rho_e_total, n, wn, dim, energy, out):
+    """H(U, w) . n = F(U) . n - (w . n) U; returns u . n."""
+    rho = q[0]
+    un = 0.0
+    for a in range(dim):
+        un += q[1 + a] * n[a]
+    rel = un - wn
+    out[0] = rho * rel
+    for a in range(dim):
+        out[1 + a] = rho * q[1 + a] * rel + p * n[a]
+    if energy:
+        out[dim + 1] = rho_e_total * rel + p * un
+    return un
+
+
+@nb.njit(cache=True, inline="always")
+def _jump(qL, eL, qR, eR, dim, energy, v):
+    """U_R - U_L for conservative row v."""
+    if v == 0:
+        return qR[0] - qL[0]
+    if v <= dim:
+        return qR[0] * qR[v] - qL[0] * qL[v]
+    return eR - eL
+
+
+@nb.njit(cache=True)
+def rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out):
+    """Rusanov (local Lax-Friedrichs) in the moving frame: 1/2 (H_L + H_R) . n - 1/2 S (U_R - U_L),
+    S = max(|u_L . n - wn| + c_L, |u_R . n - wn| + c_R). hL, hR are scratch rows."""
+    energy = eos_kind == STIFFENED
+    pL, cL, eL = closure(qL, dim, eos_kind, eos)
+    pR, cR, eR = closure(qR, dim, eos_kind, eos)
+    unL = normal_flux(qL, pL, eL, n, wn, dim, energy, hL)
+    unR = normal_flux(qR, pR, eR, n, wn, dim, energy, hR)
+    speed = max(abs(unL - wn) + cL, abs(unR - wn) + cR)
+    for v in range(out.size):
+        out[v] = 0.5 * (hL[v] + hR[v]) - 0.5 * speed * _jump(qL, eL, qR, eR, dim, energy, v)
