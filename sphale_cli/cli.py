@@ -1,0 +1,220 @@
+"""The ``sphale`` command line: validate, run and compare. Typer commands only.
+
+Exit codes: 0 success; 1 a --max-error threshold exceeded; 2 invalid input (case,
+override, run directory); 3 the run went unstable; 4 max_steps reached; 130 interrupted.
+Heavy imports (numba, h5py, matplotlib) happen inside the commands.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="SPH-ALE-MOOD solver for weakly compressible viscous flow.")
+console = Console()
+errors = Console(stderr=True)
+
+EXIT_THRESHOLD = 1
+EXIT_INPUT = 2
+
+SetOption = typer.Option(None, "--set", metavar="KEY=VALUE",
+                         help="Override a case value, e.g. --set time.end=2e-5 (TOML literal; a bare word is a string).")
+
+
+def _fail(message: str, code: int = EXIT_INPUT) -> None:
+    errors.print(f"[bold red]error:[/] {message}", highlight=False)
+    raise typer.Exit(code)
+
+
+def _load(case_path: Path, overrides: Optional[List[str]]):
+    from .case import CaseError, load_case
+    try:
+        return load_case(case_path, overrides or [])
+    except CaseError as error:
+        errors.print(f"[bold red]invalid case[/] {error.source}:", highlight=False)
+        for message in error.messages:
+            errors.print(f"  - {message}", highlight=False)
+        raise typer.Exit(EXIT_INPUT)
+
+
+def _describe(case, n_particles: int) -> Table:
+    table = Table(title=f"case {case.case.name}", show_header=False, box=None)
+    table.add_row("description", case.case.description or "-")
+    table.add_row("particles", f"{n_particles} ({case.case.dimension}D, layout {case.particles.layout})")
+    eos = case.eos
+    table.add_row("eos", ", ".join(f"{k} = {v}" for k, v in eos.model_dump().items()))
+    table.add_row("frame", case.frame.kind)
+    scheme = case.scheme
+    mood = case.mood
+    table.add_row("scheme", f"{scheme.flux} flux, order {scheme.order}, cascade {scheme.order_cascade()}, "
+                            f"beta {scheme.beta}")
+    table.add_row("mood", ("on: " + ", ".join(d for d, on in (("PAD", mood.pad), ("NAD", mood.nad)) if on)
+                           + f" (abs {mood.nad_absolute:g} x {mood.nad_scale}, rel {mood.nad_relative:g})")
+                  if mood.enabled else "off")
+    table.add_row("time", f"0 -> {case.time.end:g} s, CFL {case.time.cfl}, {case.time.integrator}")
+    every = f"every {case.output.every:g} s" if case.output.every else "start and end"
+    table.add_row("output", f"{case.output_directory()} ({', '.join(case.output.formats)}), {every}")
+    table.add_row("reference", case.reference.kind)
+    left_out = []
+    if not case.solves_energy:
+        left_out.append("energy equation (barotropic EOS)")
+    if not case.is_viscous:
+        left_out.append("viscous fluxes (viscosity = 0)")
+    if case.frame.kind == "eulerian":
+        left_out.append("neighbour/MLS rebuilds (Eulerian: built once)")
+    left_out.append("ghost particles (no walls)")
+    table.add_row("left out", "; ".join(left_out))
+    return table
+
+
+@app.command()
+def validate(case_path: Path = typer.Argument(..., metavar="CASE", help="Case file (TOML)."),
+             overrides: Optional[List[str]] = SetOption) -> None:
+    """Check a case file and print what it will run."""
+    case = _load(case_path, overrides)
+    from .assemble import build_particles
+    x, _ = build_particles(case)
+    console.print(_describe(case, x.shape[0]))
+    console.print("[green]valid[/]")
+
+
+@app.command()
+def run(case_path: Path = typer.Argument(..., metavar="CASE", help="Case file (TOML)."),
+        overrides: Optional[List[str]] = SetOption,
+        overwrite: bool = typer.Option(False, "--overwrite", help="Replace the outputs of an existing run."),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar.")) -> None:
+    """Run a case: snapshots (VTU, HDF5), log.jsonl and summary.json in the output directory."""
+    case = _load(case_path, overrides)
+    from .case import case_to_toml
+    from .io import RunDirectoryExists, prepare_run_directory
+    run_dir = Path(case.output_directory())
+    try:
+        prepare_run_directory(run_dir, overwrite)  # fail before any compilation
+    except RunDirectoryExists as error:
+        _fail(str(error))
+    tick = time.perf_counter()
+    from .assemble import assemble
+    from .driver import run_simulation
+    sim = assemble(case)
+    setup = time.perf_counter() - tick
+    result = run_simulation(sim, run_dir, case_to_toml(case), overwrite=True, reporter=_Reporter(quiet),
+                            setup_seconds=setup)
+    s = result.summary
+    walls = s["wall_seconds"]
+    colour = "green" if result.exit_code == 0 else "red"
+    console.print(f"[{colour}]{result.status}[/]: {result.message}", highlight=False)
+    pss = s["particle_steps_per_second"]
+    console.print(f"{s['particles']} particles, {s['steps']} steps; solve {walls['solve']:.3g} s, "
+                  f"compile {walls['compile']:.3g} s, output {walls['output']:.3g} s; "
+                  f"{pss:.3g} particle-steps/s" if pss else "", highlight=False)
+    console.print(f"results in {result.run_dir}", highlight=False)
+    raise typer.Exit(result.exit_code)
+
+
+class _Reporter:
+    """Rich progress for the Reporter protocol of the driver."""
+
+    def __init__(self, quiet: bool):
+        self.quiet = quiet or not console.is_terminal
+        self._progress = None
+
+    def start(self, sim, run_dir):
+        if self.quiet:
+            return
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+        self._progress = Progress(
+            TextColumn("[bold]{task.description}"), BarColumn(),
+            TextColumn("t = {task.fields[t]:.4g} s"), TextColumn("step {task.fields[step]}"),
+            TextColumn("dt {task.fields[dt]:.3g}"), TextColumn("MOOD fallbacks {task.fields[fallbacks]}"),
+            TimeRemainingColumn(), console=console)
+        self._task = self._progress.add_task(sim.case.case.name, total=sim.case.time.end, t=0.0, step=0,
+                                             dt=0.0, fallbacks=0)
+        self._progress.start()
+
+    def progress(self, p):
+        if self._progress is not None:
+            self._progress.update(self._task, completed=p.time, t=p.time, step=p.step, dt=p.dt,
+                                  fallbacks=p.fallbacks)
+
+    def finish(self, summary):
+        if self._progress is not None:
+            self._progress.stop()
+
+
+@app.command()
+def compare(run_dir: Path = typer.Argument(..., metavar="RUN_DIR", help="A run's output directory."),
+            as_json: bool = typer.Option(False, "--json", help="Print the report as JSON (for scripts and CI)."),
+            plot: bool = typer.Option(False, "--plot", help="Write compare.png: particles vs the reference."),
+            max_error: Optional[List[str]] = typer.Option(
+                None, "--max-error", metavar="VAR[.NORM]=VALUE",
+                help="Exit 1 when the error exceeds VALUE (NORM: L1 (default), L2, Linf, overshoot).")) -> None:
+    """Error norms of a run against its case's reference, next to the run's cost."""
+    from .compare import CompareError, check_thresholds, compare_run, load_run, parse_thresholds
+    from .io import write_summary
+    try:
+        thresholds = parse_thresholds(max_error or [])
+        loaded = load_run(run_dir)
+        report = compare_run(loaded)
+    except CompareError as error:
+        _fail(str(error))
+    if plot:
+        report["plot"] = str(_plot(loaded))
+    failures = check_thresholds(report, thresholds)
+    report["thresholds"] = {"checked": [f"{v}.{n}<={x:g}" for v, n, x in thresholds], "failures": failures}
+    write_summary(Path(run_dir) / "compare.json", report)
+    if as_json:
+        sys.stdout.write(json.dumps(report, indent=2) + "\n")
+    else:
+        _print_report(report)
+    if failures:
+        for failure in failures:
+            errors.print(f"[bold red]threshold exceeded:[/] {failure}", highlight=False)
+        raise typer.Exit(EXIT_THRESHOLD)
+
+
+def _plot(loaded) -> Path:
+    import numpy as np
+    from .compare import reference_profiles
+    from .plots import plot_profiles_1d
+    case = loaded.case
+    lo, hi = case.particles.bounds[0]
+    x_fine = np.linspace(lo, hi, 4001)
+    ref = reference_profiles(case, x_fine, loaded.time)
+    title = f"{case.case.name}: t = {loaded.time:.3g} s, {loaded.fields['volume'].size} particles"
+    return plot_profiles_1d(loaded.directory / "compare.png", loaded.fields["position"][:, 0], loaded.fields,
+                            ref, x_fine, title)
+
+
+def _print_report(report: dict) -> None:
+    table = Table(title=f"{report['case']} vs {report['reference']} at t = {report['time']:.6g} s "
+                        f"({report['particles']} particles)")
+    table.add_column("variable")
+    for column in ("L1", "L2", "Linf", "overshoot"):
+        table.add_column(column, justify="right")
+    for name, norms in report["errors"].items():
+        table.add_row(name, *(f"{norms[c]:.3e}" for c in ("L1", "L2", "Linf", "overshoot")))
+    console.print(table)
+    console.print(f"norms: {report['normalisation']}", highlight=False)
+    cost = report["cost"]
+    if cost.get("solve_seconds") is not None:
+        pss = cost.get("particle_steps_per_second")
+        console.print(f"cost: {cost['steps']} steps, solve {cost['solve_seconds']:.3g} s, total wall "
+                      f"{cost['wall_seconds']:.3g} s (compile {cost['compile_seconds']:.3g} s), "
+                      f"{pss:.3g} particle-steps/s" if pss else "", highlight=False)
+    if "plot" in report:
+        console.print(f"plot: {report['plot']}", highlight=False)
+
+
+def main() -> None:  # pragma: no cover - console entry point
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    app()

@@ -1,0 +1,203 @@
+"""The run loop: time steps, output cadence, stability stop, interruption, timings.
+
+Python decides when to write, report and stop; the compiled integrator does the
+work. Progress goes to a ``Reporter`` (the CLI's is rich; tests use the silent one).
+"""
+from __future__ import annotations
+
+import resource
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from . import __version__
+from .assemble import Simulation
+from .io import (LOG, RUN_H5, SUMMARY, Hdf5SnapshotWriter, RunLog, VtuSeriesWriter, prepare_run_directory,
+                 write_summary)
+from .numerics.integrate import Instability, ParticleState
+
+EXIT_OK = 0
+EXIT_UNSTABLE = 3
+EXIT_MAX_STEPS = 4
+EXIT_INTERRUPTED = 130
+
+
+@dataclass
+class Progress:
+    step: int
+    time: float
+    end: float
+    dt: float
+    fallbacks: int
+    wall: float
+
+
+class Reporter(Protocol):
+    def start(self, sim: Simulation, run_dir: Path) -> None: ...
+    def progress(self, p: Progress) -> None: ...
+    def finish(self, summary: dict) -> None: ...
+
+
+class SilentReporter:
+    def start(self, sim, run_dir):
+        pass
+
+    def progress(self, p):
+        pass
+
+    def finish(self, summary):
+        pass
+
+
+@dataclass
+class RunResult:
+    status: str
+    exit_code: int
+    message: str
+    run_dir: Path
+    summary: dict = field(default_factory=dict)
+
+
+class _Snapshots:
+    """Writes each snapshot to every requested format and counts the time spent."""
+
+    def __init__(self, sim: Simulation, run_dir: Path, case_toml: str):
+        formats = sim.case.output.formats
+        self.sim = sim
+        self.hdf5 = Hdf5SnapshotWriter(run_dir / RUN_H5, case_toml, __version__) if "hdf5" in formats else None
+        self.vtu = VtuSeriesWriter(run_dir) if "vtu" in formats else None
+        self.count = 0
+        self.seconds = 0.0
+
+    def write(self, state: ParticleState, order: np.ndarray, t: float, step: int) -> None:
+        tick = time.perf_counter()
+        fields = self.sim.fields(state, order)
+        if self.hdf5 is not None:
+            self.hdf5.write(self.count, t, step, fields)
+        if self.vtu is not None:
+            data = {k: v for k, v in fields.items() if k != "position"}
+            self.vtu.write(self.count, t, fields["position"], data)
+        self.count += 1
+        self.seconds += time.perf_counter() - tick
+
+    def close(self):
+        if self.hdf5 is not None:
+            self.hdf5.close()
+
+
+def _time_equal(a: float, b: float, scale: float) -> bool:
+    return abs(a - b) <= 1e-12 * scale
+
+
+def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, overwrite: bool = False,
+                   reporter: Reporter | None = None, setup_seconds: float = 0.0) -> RunResult:
+    """Run the case to its end time; always leaves the last good state as the final snapshot."""
+    reporter = reporter or SilentReporter()
+    run_dir = prepare_run_directory(run_dir, overwrite)
+    case = sim.case
+    end, every = case.time.end, case.output.every
+    integrator = sim.integrator
+    state = sim.initial
+    order = np.full(sim.n_particles, sim.mood.cascade[0], dtype=np.int8)
+    snapshots = _Snapshots(sim, run_dir, case_toml)
+    log = RunLog(run_dir / LOG)
+    reporter.start(sim, run_dir)
+
+    # Compile (or load from cache) every kernel on a throw-away step, so solve time is pure.
+    tick = time.perf_counter()
+    integrator.step(state.copy(), 1e-3 * integrator.stable_dt(state, case.time.cfl, case.time.viscous_cfl))
+    warmup = time.perf_counter() - tick
+
+    snapshots.write(state, order, 0.0, 0)
+    t, step = 0.0, 0
+    next_output = every if every else end
+    mood_stats = {"fallback_particle_steps": 0, "max_fallbacks_in_a_step": 0, "iterations": 0,
+                  "steps_with_fallback": 0}
+    status, exit_code, message = "completed", EXIT_OK, f"reached t = {end:g}"
+    solve_seconds = 0.0
+    start_wall = time.perf_counter()
+    try:
+        while not _time_equal(t, end, end) and t < end:
+            if step >= case.time.max_steps:
+                status, exit_code = "max_steps", EXIT_MAX_STEPS
+                message = f"stopped at time.max_steps = {case.time.max_steps} (t = {t:.6g} of {end:g})"
+                break
+            tick = time.perf_counter()
+            dt = integrator.stable_dt(state, case.time.cfl, case.time.viscous_cfl)
+            if not np.isfinite(dt) or dt <= 0.0:
+                raise Instability(-1, f"time step {dt!r} is not positive and finite")
+            dt = min(dt, next_output - t, end - t)
+            try:
+                new_state, report = integrator.step(state, dt)
+            except Instability as error:
+                status, exit_code = "unstable", EXIT_UNSTABLE
+                message = (f"unstable at step {step + 1}, t = {t + dt:.6g}: {error}; "
+                           f"the last good state (step {step}, t = {t:.6g}) is the final snapshot")
+                log.record(step=step + 1, time=t + dt, dt=dt, event="unstable", particle=error.particle,
+                           reason=error.reason)
+                break
+            solve_seconds += time.perf_counter() - tick
+            state, order = new_state, report.order
+            t += dt
+            step += 1
+            mood_stats["fallback_particle_steps"] += report.fallbacks
+            mood_stats["max_fallbacks_in_a_step"] = max(mood_stats["max_fallbacks_in_a_step"], report.fallbacks)
+            mood_stats["iterations"] += report.mood_iterations
+            mood_stats["steps_with_fallback"] += report.fallbacks > 0
+            wall = time.perf_counter() - start_wall
+            if step % case.output.log_every == 0:
+                log.record(step=step, time=t, dt=dt, fallbacks=report.fallbacks,
+                           mood_iterations=report.mood_iterations, wall=wall)
+            if _time_equal(t, next_output, end) or t >= next_output:
+                t = next_output if _time_equal(t, next_output, end) else t
+                if not _time_equal(t, end, end):
+                    snapshots.write(state, order, t, step)
+                next_output = min(next_output + every, end) if every else end
+            reporter.progress(Progress(step, t, end, dt, report.fallbacks, wall))
+    except KeyboardInterrupt:
+        status, exit_code = "interrupted", EXIT_INTERRUPTED
+        message = f"interrupted at step {step}, t = {t:.6g}; final snapshot written"
+    finally:
+        snapshots.write(state, order, t, step)
+        snapshots.close()
+        log.record(step=step, time=t, event=status, message=message)
+        log.close()
+
+    total = time.perf_counter() - start_wall
+    n = sim.n_particles
+    summary = {
+        "case": case.case.name,
+        "sphale_version": __version__,
+        "status": status,
+        "exit_code": exit_code,
+        "message": message,
+        "dimension": sim.physics.dim,
+        "particles": n,
+        "steps": step,
+        "final_time": t,
+        "end_time": end,
+        "snapshots": snapshots.count,
+        "wall_seconds": {
+            "setup": setup_seconds,
+            "compile": max(0.0, warmup - (solve_seconds / step if step else 0.0)),
+            "solve": solve_seconds,
+            "output": snapshots.seconds,
+            "total": setup_seconds + warmup + total,
+        },
+        "seconds_per_step": solve_seconds / step if step else None,
+        "particle_steps_per_second": n * step / solve_seconds if solve_seconds > 0 else None,
+        "mood": {**mood_stats, "enabled": sim.mood.enabled,
+                 "mean_fallback_fraction": mood_stats["fallback_particle_steps"] / (n * step) if step else 0.0},
+        "memory": {"peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+                   "state_bytes_per_particle": _bytes_per_particle(state)},
+    }
+    write_summary(run_dir / SUMMARY, summary)
+    reporter.finish(summary)
+    return RunResult(status, exit_code, message, run_dir, summary)
+
+
+def _bytes_per_particle(state: ParticleState) -> int:
+    return int((state.x.nbytes + state.V.nbytes + state.VU.nbytes) / state.V.size)
