@@ -1,0 +1,1 @@
+"""Reference solutions: exact, analytic and tabulated."""
