@@ -111,9 +111,9 @@ def run(case_path: Path = typer.Argument(..., metavar="CASE", help="Case file (T
     colour = "green" if result.exit_code == 0 else "red"
     console.print(f"[{colour}]{result.status}[/]: {result.message}", highlight=False)
     pss = s["particle_steps_per_second"]
+    rate = f"; {pss:.3g} particle-steps/s" if pss else ""
     console.print(f"{s['particles']} particles, {s['steps']} steps; solve {walls['solve']:.3g} s, "
-                  f"compile {walls['compile']:.3g} s, output {walls['output']:.3g} s; "
-                  f"{pss:.3g} particle-steps/s" if pss else "", highlight=False)
+                  f"compile {walls['compile']:.3g} s, output {walls['output']:.3g} s{rate}", highlight=False)
     console.print(f"results in {result.run_dir}", highlight=False)
     raise typer.Exit(result.exit_code)
 
@@ -205,9 +205,9 @@ def _print_report(report: dict) -> None:
     cost = report["cost"]
     if cost.get("solve_seconds") is not None:
         pss = cost.get("particle_steps_per_second")
+        rate = f", {pss:.3g} particle-steps/s" if pss else ""
         console.print(f"cost: {cost['steps']} steps, solve {cost['solve_seconds']:.3g} s, total wall "
-                      f"{cost['wall_seconds']:.3g} s (compile {cost['compile_seconds']:.3g} s), "
-                      f"{pss:.3g} particle-steps/s" if pss else "", highlight=False)
+                      f"{cost['wall_seconds']:.3g} s (compile {cost['compile_seconds']:.3g} s){rate}", highlight=False)
     if "plot" in report:
         console.print(f"plot: {report['plot']}", highlight=False)
 

@@ -108,12 +108,16 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
 
     # Compile (or load from cache) every kernel on a throw-away step, so solve time is pure.
     tick = time.perf_counter()
-    integrator.step(state.copy(), 1e-3 * integrator.stable_dt(state, case.time.cfl, case.time.viscous_cfl))
+    try:
+        integrator.step(state.copy(), 1e-3 * integrator.stable_dt(state, case.time.cfl, case.time.viscous_cfl))
+    except Instability:
+        pass  # compiled all the same; the real first step reports it
     warmup = time.perf_counter() - tick
 
     snapshots.write(state, order, 0.0, 0)
     t, step = 0.0, 0
-    next_output = every if every else end
+    output_count = 1
+    next_output = min(every, end) if every else end
     mood_stats = {"fallback_particle_steps": 0, "max_fallbacks_in_a_step": 0, "iterations": 0,
                   "steps_with_fallback": 0}
     status, exit_code, message = "completed", EXIT_OK, f"reached t = {end:g}"
@@ -155,7 +159,8 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
                 t = next_output if _time_equal(t, next_output, end) else t
                 if not _time_equal(t, end, end):
                     snapshots.write(state, order, t, step)
-                next_output = min(next_output + every, end) if every else end
+                output_count += 1
+                next_output = min(output_count * every, end) if every else end
             reporter.progress(Progress(step, t, end, dt, report.fallbacks, wall))
     except KeyboardInterrupt:
         status, exit_code = "interrupted", EXIT_INTERRUPTED

@@ -184,10 +184,11 @@ class Integrator:
             yk, ppd, extra = self._stage(y0, yk, dt, a0, a1)
             np.minimum(order, ppd, out=order)
             iterations += extra
+            # MOOD cannot repair an inadmissible order-1 update (or MOOD is off): stop before it spreads
+            particle, code = first_inadmissible(yk.VU, yk.V, yk.x, self.physics.eos_kind, self.physics.eos)
+            if code != PAD_OK:
+                raise Instability(int(particle), PAD_REASONS[code])
         self._wrap_periodic(yk.x)
-        particle, code = first_inadmissible(yk.VU, yk.V, yk.x, self.physics.eos_kind, self.physics.eos)
-        if code != PAD_OK:
-            raise Instability(int(particle), PAD_REASONS[code])
         fallbacks = int(np.count_nonzero(order < self.top_order))
         return yk, StepReport(order, iterations, fallbacks)
 

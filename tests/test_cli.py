@@ -1,0 +1,97 @@
+"""The command line as a user and a CI script see it: exit codes, messages, files."""
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from sphale_cli.cli import app
+
+CASES = sorted(str(p) for p in Path("cases").glob("**/*.toml"))
+runner = CliRunner()
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_every_shipped_case_validates(case):
+    result = invoke("validate", case)
+    assert result.exit_code == 0, result.output
+    assert "valid" in result.output
+
+
+@pytest.mark.parametrize("override, field", [
+    ("initial.left.density=-1.0", "initial.left.density"),
+    ("eos.gamma=1.0", "eos.gamma"),
+    ("time.cfl=1.5", "time.cfl"),
+    ("initial.left.pressure=1e5", "initial.left.pressure"),
+    ("eos.gama=7", "eos.gama"),
+    ("frame.kind=sideways", "frame.kind"),
+])
+def test_malformed_case_exits_2_naming_the_field(override, field):
+    result = invoke("validate", "cases/riemann_r1.toml", "--set", override)
+    assert result.exit_code == 2
+    assert field in result.output
+    assert "Traceback" not in result.output
+
+
+def test_missing_case_file_exits_2():
+    result = invoke("validate", "cases/no_such_case.toml")
+    assert result.exit_code == 2 and "cannot read" in result.output
+
+
+def test_run_then_compare(tmp_path):
+    out = tmp_path / "r1"
+    result = invoke("run", "cases/riemann_r1.toml", "--set", f"output.directory={out}", "--set", "output.every=5e-6",
+                    "-q")
+    assert result.exit_code == 0, result.output
+    for name in ("run.h5", "run.pvd", "snapshot_000000.vtu", "snapshot_000002.vtu", "log.jsonl", "summary.json"):
+        assert (out / name).is_file(), name
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["snapshots"] == 3 and summary["status"] == "completed"
+    assert set(summary["wall_seconds"]) >= {"compile", "solve", "output", "total"}
+
+    result = invoke("compare", out)
+    assert result.exit_code == 0, result.output
+    assert "pressure" in result.output and "particle-steps/s" in result.output
+
+    result = invoke("compare", out, "--json", "--plot")
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.output)
+    assert report["errors"]["pressure"]["L1"] < 1.6e-2
+    assert (out / "compare.png").stat().st_size > 10_000
+
+    result = invoke("compare", out, "--max-error", "pressure=1e-6")
+    assert result.exit_code == 1 and "exceeds" in result.output
+    result = invoke("compare", out, "--max-error", "pressure.Linf=1.0", "--max-error", "density=0.05")
+    assert result.exit_code == 0, result.output
+    result = invoke("compare", out, "--max-error", "pressure=abc")
+    assert result.exit_code == 2
+
+
+def test_existing_run_is_not_overwritten(tmp_path):
+    out = tmp_path / "r1"
+    args = ("run", "cases/riemann_r1.toml", "--set", f"output.directory={out}", "-q")
+    assert invoke(*args).exit_code == 0
+    before = (out / "run.h5").stat().st_mtime_ns
+    result = invoke(*args)
+    assert result.exit_code == 2 and "--overwrite" in result.output
+    assert (out / "run.h5").stat().st_mtime_ns == before
+    assert invoke(*args, "--overwrite").exit_code == 0
+
+
+def test_unstable_run_exits_3_and_keeps_last_good_snapshot(tmp_path):
+    out = tmp_path / "r2"
+    result = invoke("run", "cases/riemann_r2.toml", "--set", "mood.enabled=false", "--set",
+                    f"output.directory={out}", "-q")
+    assert result.exit_code == 3
+    assert "step 1" in result.output and "particle" in result.output
+    assert (out / "run.h5").is_file()
+
+
+def test_compare_of_a_missing_run_exits_2(tmp_path):
+    result = invoke("compare", tmp_path)
+    assert result.exit_code == 2 and "run.h5" in result.output

@@ -1,0 +1,96 @@
+"""Integration: the shipped 1D Riemann cases against the exact solution, both orders, both frames.
+
+The thresholds are the figures of an independent implementation of the same scheme
+(METHOD.md, calibration facts): R1 L1(p)/(dp L) = 1.6e-2 at order 3 + MOOD with 100
+particles, R2 1.0e-2 with 200 particles; over/undershoots of pressure below 0.1% of the jump.
+"""
+import numpy as np
+import pytest
+
+from sphale_cli.assemble import assemble
+from sphale_cli.case import case_to_toml, load_case
+from sphale_cli.compare import compare_run, load_run
+from sphale_cli.driver import run_simulation
+from sphale_cli.io import read_log
+
+VARIABLES = {"riemann_r1": ("density", "velocity", "pressure"),
+             "riemann_r2": ("density", "velocity", "pressure", "internal_energy")}
+
+
+def run_and_compare(tmp_path_factory, case_file, *overrides):
+    case = load_case(case_file, overrides)
+    run_dir = tmp_path_factory.mktemp(case.case.name)
+    result = run_simulation(assemble(case), run_dir, case_to_toml(case))
+    assert result.status == "completed", result.message
+    report = compare_run(load_run(run_dir))
+    return result, report
+
+
+@pytest.fixture(scope="module")
+def reports(tmp_path_factory):
+    cases = {
+        ("r1", "lagrangian", 3): ("cases/riemann_r1.toml",),
+        ("r1", "lagrangian", 1): ("cases/riemann_r1.toml", "scheme.order=1"),
+        ("r1", "eulerian", 3): ("cases/riemann_r1_eulerian.toml",),
+        ("r1", "eulerian", 1): ("cases/riemann_r1_eulerian.toml", "scheme.order=1"),
+        ("r2", "lagrangian", 3): ("cases/riemann_r2.toml",),
+        ("r2", "lagrangian", 1): ("cases/riemann_r2.toml", "scheme.order=1"),
+    }
+    return {key: run_and_compare(tmp_path_factory, *args) for key, args in cases.items()}
+
+
+@pytest.mark.parametrize("frame", ["lagrangian", "eulerian"])
+def test_r1_mood_beats_order_one_in_every_variable(reports, frame):
+    high = reports[("r1", frame, 3)][1]["errors"]
+    low = reports[("r1", frame, 1)][1]["errors"]
+    for name in VARIABLES["riemann_r1"]:
+        assert high[name]["L1"] < 0.6 * low[name]["L1"], (name, high[name]["L1"], low[name]["L1"])
+
+
+@pytest.mark.parametrize("frame", ["lagrangian", "eulerian"])
+def test_r1_reaches_the_independent_implementation(reports, frame):
+    errors = reports[("r1", frame, 3)][1]["errors"]
+    assert errors["pressure"]["L1"] <= 1.6e-2, errors["pressure"]
+    for name in VARIABLES["riemann_r1"]:
+        assert errors[name]["overshoot"] < 1e-3, (name, errors[name]["overshoot"])
+
+
+def test_r1_first_order_matches_the_independent_implementation(reports):
+    # 4.2e-2 measured independently; the first-order scheme has no free parameter left
+    for frame in ("lagrangian", "eulerian"):
+        value = reports[("r1", frame, 1)][1]["errors"]["pressure"]["L1"]
+        assert value == pytest.approx(4.2e-2, rel=0.05), (frame, value)
+
+
+def test_r2_mood_beats_order_one_and_reaches_target(reports):
+    high = reports[("r2", "lagrangian", 3)][1]["errors"]
+    low = reports[("r2", "lagrangian", 1)][1]["errors"]
+    for name in VARIABLES["riemann_r2"]:
+        assert high[name]["L1"] < 0.6 * low[name]["L1"], (name, high[name]["L1"], low[name]["L1"])
+    assert high["pressure"]["L1"] <= 1.0e-2, high["pressure"]
+    assert high["pressure"]["overshoot"] < 1e-3
+
+
+def test_r2_needs_mood(tmp_path):
+    """Order 3 without MOOD produces an inadmissible state (p + pc < 0) at once: the run stops cleanly."""
+    case = load_case("cases/riemann_r2.toml", ["mood.enabled=false"])
+    result = run_simulation(assemble(case), tmp_path / "r2", case_to_toml(case))
+    assert result.status == "unstable"
+    assert result.exit_code == 3
+    assert "step 1" in result.message and "particle" in result.message
+    final = load_run(tmp_path / "r2")
+    assert final.step == 0 and final.time == 0.0  # the last good state was kept
+    assert all(np.all(np.isfinite(v)) for v in final.fields.values())
+
+
+def test_runs_are_admissible_and_logged(reports):
+    for (problem, frame, order), (result, report) in reports.items():
+        summary = result.summary
+        assert summary["steps"] > 0 and summary["particle_steps_per_second"] > 0
+        records = read_log(result.run_dir / "log.jsonl")
+        steps = [r for r in records if "dt" in r and "event" not in r]
+        assert len(steps) == summary["steps"]
+        assert sum(r["fallbacks"] for r in steps) == summary["mood"]["fallback_particle_steps"]
+        assert abs(sum(r["dt"] for r in steps) - summary["end_time"]) < 1e-12 * summary["end_time"]
+        if order == 1:
+            assert summary["mood"]["fallback_particle_steps"] == 0
