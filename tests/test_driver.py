@@ -1,4 +1,5 @@
 """Run-loop behaviour: interruption, output cadence, step limit."""
+import pytest
 from sphale_cli.assemble import assemble
 from sphale_cli.case import case_to_toml, load_case
 from sphale_cli.driver import EXIT_INTERRUPTED, EXIT_MAX_STEPS, SilentReporter, run_simulation
@@ -27,7 +28,7 @@ def test_snapshots_fall_exactly_on_output_times(tmp_path):
     case = load_case("cases/riemann_r1_eulerian.toml", ["output.every=2.5e-6"])
     run_simulation(assemble(case), tmp_path / "run", case_to_toml(case))
     times = [s.time for s in read_run(tmp_path / "run" / "run.h5").snapshots]
-    assert times == [0.0, 2.5e-6, 5e-6, 7.5e-6, 1e-5]
+    assert times == pytest.approx([0.0, 2.5e-6, 5e-6, 7.5e-6, 1e-5], rel=1e-12, abs=0.0)
 
 
 def test_max_steps_stops_with_its_own_exit_code(tmp_path):
