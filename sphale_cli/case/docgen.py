@@ -187,7 +187,9 @@ def _type_text(tp: Any) -> str:
         text = f"list[{_type_text(args[0])}]" if args else "list"
     elif origin is tuple:
         args = [a for a in typing.get_args(tp) if a is not Ellipsis]
-        if len(args) == 1 or Ellipsis in typing.get_args(tp):
+        if not args:
+            text = "list"
+        elif len(args) == 1 or Ellipsis in typing.get_args(tp):
             text = f"list[{_type_text(args[0])}]"
         else:
             text = "[" + ", ".join(_type_text(a) for a in args) + "]"

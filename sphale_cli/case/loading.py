@@ -52,34 +52,44 @@ def apply_overrides(data: dict, overrides: Iterable[str]) -> dict:
     return data
 
 
-def _format_errors(error: ValidationError) -> list[str]:
+def _format_errors(error: ValidationError, data: dict) -> list[str]:
     messages = []
     for item in error.errors():
-        where = ".".join(str(p) for p in item["loc"] if not _is_union_tag(p))
+        where = ".".join(_field_path(item["loc"], data))
         message = item["msg"].removeprefix("Value error, ")
         if item["type"] == "extra_forbidden":
             message = "unknown key (not part of the schema; check the spelling)"
         elif item["type"] == "missing":
             message = "required but missing"
         value = item.get("input")
-        shown = "" if item["type"] in ("missing",) or isinstance(value, dict) else f" (got {value!r})"
+        shown = "" if item["type"] == "missing" or isinstance(value, dict) else f" (got {value!r})"
         messages.append(f"{where}: {message}{shown}" if where else f"{message}{shown}")
     return messages
 
 
-def _is_union_tag(part) -> bool:
-    # pydantic puts the discriminator value into the location of a tagged union member
-    return isinstance(part, str) and part in _UNION_TAGS
-
-
-_UNION_TAGS = {"tait", "tammann", "cartesian", "riemann", "exact_riemann", "none"}
+def _field_path(loc: tuple, data) -> list[str]:
+    """The user's dotted path: pydantic inserts the tag of a discriminated union member
+    (e.g. 'tait') into the location; it is not a key of the case, so it is dropped."""
+    path = []
+    node = data
+    for part in loc:
+        if isinstance(node, dict) and part not in node and part in node.values():
+            continue
+        path.append(str(part))
+        if isinstance(node, dict):
+            node = node.get(part)
+        elif isinstance(node, list) and isinstance(part, int) and part < len(node):
+            node = node[part]
+        else:
+            node = None
+    return path
 
 
 def case_from_dict(data: dict, source: str = "<case>") -> Case:
     try:
         return Case.model_validate(data)
     except ValidationError as error:
-        raise CaseError(source, _format_errors(error)) from None
+        raise CaseError(source, _format_errors(error, data)) from None
 
 
 def load_case(path: str | Path, overrides: Iterable[str] = ()) -> Case:

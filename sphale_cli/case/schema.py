@@ -154,7 +154,7 @@ class Scheme(Section):
     order: Literal[1, 2, 3] = Field(3, description="Highest reconstruction order: 1 = first-order "
                                     "(parachute), 2 = linear, 3 = quadratic Taylor from the MLS Hessian.")
     cascade: list[Literal[1, 2, 3]] | None = Field(
-        None, description="MOOD order cascade, highest first, ending at 1 (default [order, 1] as in the paper).")
+        None, min_length=1, description="MOOD order cascade, highest first, ending at 1 (default [order, 1] as in the paper).")
 
     @model_validator(mode="after")
     def _check_cascade(self):
