@@ -16,7 +16,7 @@ relative), so that the rings tile the disc exactly:
   sum to ``pi h^2 K^2 = pi R^2`` up to round-off.
 
 The number of particles is ``sum_k n_k ~= pi K^2 ~= pi R^2 / dx^2``; for
-``R = 0.1`` and ``dx = 5.9e-4``, ``K = 169`` and ``N = 89,718``.
+``R = 0.1`` and ``dx = 5.9e-4``, ``K = 169`` and ``N = 89,727``.
 """
 from __future__ import annotations
 
