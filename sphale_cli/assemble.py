@@ -9,11 +9,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .case.schema import Case, CartesianParticles, RiemannInitial, TaitEOS, TammannEOS
-from .layouts import cartesian
+from .case import CaseError
+from .case.schema import (BlastInitial, CartesianParticles, Case, DelaunayParticles, DiscDomain, RadialParticles,
+                          RandomParticles, RiemannInitial, TaitEOS, TammannEOS, UniformInitial)
+from .layouts import Disc, Rectangle, cartesian, delaunay_barycentres, perturbed, radial
 from .numerics.eos import STIFFENED, TAIT
 from .numerics.integrate import Domain, Integrator, Mood, ParticleState, Physics
 from .numerics.state import conservative_from_primitive, primitives
+from .problems.blast import blast_initial, uniform_initial
 from .problems.riemann import riemann_initial
 
 
@@ -62,20 +65,60 @@ def eos_parameters(eos) -> tuple[int, np.ndarray]:
     raise TypeError(f"no builder for eos kind {eos.kind!r}")
 
 
+def _domain(spec):
+    if isinstance(spec, DiscDomain):
+        return Disc(tuple(spec.centre), spec.radius)
+    (x0, x1), (y0, y1) = spec.bounds
+    return Rectangle((x0, y0), (x1, y1))
+
+
 def build_particles(case: Case) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (N x D) and volumes (N) of the case's layout."""
     particles = case.particles
     if isinstance(particles, CartesianParticles):
         return cartesian(particles.bounds, particles.counts())
+    if isinstance(particles, RadialParticles):
+        return radial(_domain(particles.domain), particles.spacing)
+    if isinstance(particles, DelaunayParticles):
+        return delaunay_barycentres(_domain(particles.domain), particles.spacing, seed=particles.seed)
+    if isinstance(particles, RandomParticles):
+        domain = _domain(particles.domain)
+        x, V = delaunay_barycentres(domain, particles.spacing, seed=particles.seed)
+        return perturbed(x, V, particles.amplitude, particles.seed, domain)
     raise TypeError(f"no builder for particle layout {particles.layout!r}")
+
+
+def _state(s):
+    return s.density, s.velocity, s.pressure
 
 
 def initial_fields(case: Case, x: np.ndarray):
     init = case.initial
     if isinstance(init, RiemannInitial):
-        def side(s):
-            return s.density, s.velocity, s.pressure
-        return riemann_initial(x, init.interface, side(init.left), side(init.right))
+        return riemann_initial(x, init.interface, _state(init.left), _state(init.right))
+    if isinstance(init, BlastInitial):
+        return blast_initial(x, init.centre, init.radius, _state(init.inside), _state(init.outside))
+    if isinstance(init, UniformInitial):
+        return uniform_initial(x, _state(init.state))
     raise TypeError(f"no builder for initial condition {init.kind!r}")
+
+
+def build_domain(case: Case, V: np.ndarray) -> Domain:
+    """The box of the cell grid and the period of each periodic direction."""
+    support = 2.0 * case.scheme.beta * float(V.max()) ** (1.0 / case.case.dimension)
+    box = case.particles.bounding_box()
+    periodic = case.boundaries.periodic_axes()
+    lower = np.zeros(2)
+    period = np.zeros(2)
+    for d, (lo, hi) in enumerate(box):
+        lower[d] = lo
+        if periodic[d]:
+            period[d] = hi - lo
+            if period[d] < 2.0 * support:
+                raise CaseError("boundaries", [f"the periodic length {period[d]:g} along axis {d} is shorter than "
+                                               f"twice the kernel support ({2 * support:g}): use more particles "
+                                               "across it"])
+    return Domain(lower=lower, period=period)
 
 
 def nad_scales(case: Case, U: np.ndarray, eos_kind: int, eos: np.ndarray) -> np.ndarray:
@@ -107,8 +150,7 @@ def assemble(case: Case) -> Simulation:
     mood = Mood(cascade=tuple(case.scheme.order_cascade()), enabled=case.mood.enabled, pad=case.mood.pad,
                 nad=case.mood.nad, delta_abs=case.mood.nad_absolute * nad_scales(case, U, eos_kind, eos),
                 delta_rel=case.mood.nad_relative)
-    domain = Domain(lower=np.array([b[0] for b in case.particles.bounds] + [0.0] * (2 - dim)),
-                    period=np.zeros(2))
+    domain = build_domain(case, V)
     state = ParticleState(x=x, V=V, VU=U * V[:, None])
     integrator = Integrator(physics, mood, domain, state)
     return Simulation(case, physics, mood, domain, integrator, state)

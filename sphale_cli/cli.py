@@ -165,7 +165,8 @@ def compare(run_dir: Path = typer.Argument(..., metavar="RUN_DIR", help="A run's
     except CompareError as error:
         _fail(str(error))
     if plot:
-        report["plot"] = str(_plot(loaded))
+        from .plots import plot_comparison
+        report["plot"] = str(plot_comparison(loaded))
     failures = check_thresholds(report, thresholds)
     report["thresholds"] = {"checked": [f"{v}.{n}<={x:g}" for v, n, x in thresholds], "failures": failures}
     write_summary(Path(run_dir) / "compare.json", report)
@@ -179,19 +180,6 @@ def compare(run_dir: Path = typer.Argument(..., metavar="RUN_DIR", help="A run's
         raise typer.Exit(EXIT_THRESHOLD)
 
 
-def _plot(loaded) -> Path:
-    import numpy as np
-    from .compare import reference_profiles
-    from .plots import plot_profiles_1d
-    case = loaded.case
-    lo, hi = case.particles.bounds[0]
-    x_fine = np.linspace(lo, hi, 4001)
-    ref = reference_profiles(case, x_fine, loaded.time)
-    title = f"{case.case.name}: t = {loaded.time:.3g} s, {loaded.fields['volume'].size} particles"
-    return plot_profiles_1d(loaded.directory / "compare.png", loaded.fields["position"][:, 0], loaded.fields,
-                            ref, x_fine, title)
-
-
 def _print_report(report: dict) -> None:
     table = Table(title=f"{report['case']} vs {report['reference']} at t = {report['time']:.6g} s "
                         f"({report['particles']} particles)")
@@ -201,6 +189,11 @@ def _print_report(report: dict) -> None:
     for name, norms in report["errors"].items():
         table.add_row(name, *(f"{norms[c]:.3e}" for c in ("L1", "L2", "Linf", "overshoot")))
     console.print(table)
+    for name, norms in report["errors"].items():
+        if "radial_scatter" in norms:
+            sc = norms["radial_scatter"]
+            console.print(f"radial scatter of {name}: max {sc['max']:.3e}, rms {sc['rms']:.3e} of its range "
+                          f"(bins of {sc['bin_width']:.3g} m)", highlight=False)
     console.print(f"norms: {report['normalisation']}", highlight=False)
     cost = report["cost"]
     if cost.get("solve_seconds") is not None:

@@ -10,6 +10,13 @@ and comparable between variables:
 
 For the 1D Riemann problems, L1 of pressure is the paper's L1(p) / (dp * length).
 ``overshoot`` is the largest excursion beyond the reference's [min, max], over range.
+
+Blast cases compare each particle, at its radius from the blast centre, with the
+radial finite-volume reference. Their *radial scatter* measures the loss of radial
+symmetry: particles are binned by radius in bins one particle spacing wide; in each
+bin the density is fitted linearly in r (so the radial gradient across the bin does
+not count) and the standard deviation of the residuals is taken; the report gives the
+largest and the particle-weighted RMS over bins, both divided by the density range.
 """
 from __future__ import annotations
 
@@ -19,9 +26,10 @@ from pathlib import Path
 import numpy as np
 
 from .case import Case, case_from_toml
-from .case.schema import ExactRiemannReference, RiemannInitial, TaitEOS
+from .case.schema import BlastInitial, ExactRiemannReference, RadialFVReference, RiemannInitial, TaitEOS
 from .io import RUN_H5, SUMMARY, read_run, read_summary
 from .reference.exact_riemann import RiemannState, StiffenedGasRiemann, TaitRiemann
+from .reference.radial_fv import solve_radial_stiffened, solve_radial_tait
 
 NORMS = ("L1", "L2", "Linf")
 
@@ -66,15 +74,72 @@ def exact_riemann_solution(case: Case):
     return StiffenedGasRiemann(left, right, case.eos.gamma, case.eos.pc)
 
 
+def radial_fv_solution(case: Case, t: float):
+    """The fine-mesh cylindrical finite-volume solution of a blast case, out to its farthest particle."""
+    init = case.initial
+    if not isinstance(init, BlastInitial):
+        raise CompareError("radial_fv reference needs initial.kind = 'blast'")
+    box = np.asarray(case.particles.bounding_box())
+    centre = np.asarray(init.centre)
+    r_max = float(np.max(np.linalg.norm(np.stack(np.meshgrid(*box), -1).reshape(-1, 2) - centre, axis=1)))
+    cells = case.reference.cells
+
+    def piecewise(inside, outside):
+        return lambda r: np.where(r <= init.radius, inside, outside)
+
+    rho = piecewise(init.inside.density, init.outside.density)
+    u_in = float(np.dot(init.inside.velocity, init.inside.velocity)) ** 0.5
+    if u_in or any(init.outside.velocity):
+        raise CompareError("radial_fv reference needs the blast at rest (radial symmetry)")
+    if isinstance(case.eos, TaitEOS):
+        e = case.eos
+        return solve_radial_tait(r_max, cells, t, rho, np.zeros_like, e.rho0, e.c0, e.gamma, e.p0)
+    p = piecewise(init.inside.pressure, init.outside.pressure)
+    return solve_radial_stiffened(r_max, cells, t, rho, np.zeros_like, p, case.eos.gamma, case.eos.pc)
+
+
+def blast_radius(case: Case, positions: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(positions - np.asarray(case.initial.centre)[None, :], axis=1)
+
+
 def reference_profiles(case: Case, x: np.ndarray, t: float) -> dict[str, np.ndarray]:
+    """Reference values at coordinates x (1D: positions; blast: radii)."""
     if isinstance(case.reference, ExactRiemannReference):
         return exact_riemann_solution(case).sample(x, t, case.initial.interface)
+    if isinstance(case.reference, RadialFVReference):
+        return radial_fv_solution(case, t).interpolate(x)
     raise CompareError(f"reference.kind = {case.reference.kind!r}: nothing to compare against")
+
+
+def radial_scatter(radius: np.ndarray, values: np.ndarray, spacing: float, value_range: float) -> dict:
+    """Spread of values among particles at equal radius (see the module docstring)."""
+    bins = np.floor(radius / spacing).astype(np.int64)
+    order = np.argsort(bins, kind="stable")
+    bins, r, v = bins[order], radius[order], values[order]
+    edges = np.flatnonzero(np.diff(bins)) + 1
+    worst, total, count = 0.0, 0.0, 0
+    for rb, vb in zip(np.split(r, edges), np.split(v, edges)):
+        if vb.size < 4:
+            continue
+        slope, intercept = np.polyfit(rb - rb.mean(), vb, 1)
+        residual = vb - (intercept + slope * (rb - rb.mean()))
+        sd = float(residual.std())
+        worst = max(worst, sd)
+        total += sd * sd * vb.size
+        count += vb.size
+    scale = value_range if value_range > 0.0 else 1.0
+    return {"max": worst / scale, "rms": (total / count) ** 0.5 / scale if count else 0.0, "bin_width": spacing}
 
 
 def _particle_values(fields: dict[str, np.ndarray], name: str) -> np.ndarray:
     value = fields[name]
     return value[:, 0] if value.ndim == 2 else value
+
+
+def _radial_velocity(fields: dict, case: Case) -> np.ndarray:
+    offset = fields["position"] - np.asarray(case.initial.centre)[None, :]
+    r = np.linalg.norm(offset, axis=1)
+    return np.einsum("ij,ij->i", fields["velocity"], offset) / np.where(r > 0.0, r, 1.0)
 
 
 def error_norms(numeric: np.ndarray, reference: np.ndarray, weights: np.ndarray, value_range: float) -> dict:
@@ -91,21 +156,31 @@ def error_norms(numeric: np.ndarray, reference: np.ndarray, weights: np.ndarray,
 def compare_run(run: LoadedRun) -> dict:
     """The comparison report: per-variable norms, cost figures, and how the norms are normalised."""
     case = run.case
-    x = run.fields["position"][:, 0]
+    blast = isinstance(case.reference, RadialFVReference)
+    if blast:
+        x = blast_radius(case, run.fields["position"])
+        fine_x = np.linspace(0.0, float(x.max()), 20001)
+    else:
+        x = run.fields["position"][:, 0]
+        lo, hi = case.particles.bounding_box()[0]
+        fine_x = np.linspace(lo, hi, 20001)
     ref = reference_profiles(case, x, run.time)
-    lo, hi = case.particles.bounds[0]
-    fine = reference_profiles(case, np.linspace(lo, hi, 20001), run.time)
+    fine = reference_profiles(case, fine_x, run.time)
     errors = {}
     for name, ref_values in ref.items():
         if name not in run.fields:
             continue
-        numeric = _particle_values(run.fields, name)
+        numeric = _particle_values(run.fields, name) if not blast or name != "velocity" else \
+            _radial_velocity(run.fields, case)
         value_range = float(fine[name].max() - fine[name].min())
         norms = error_norms(numeric, ref_values, run.fields["volume"], value_range)
         scale = value_range if value_range > 0.0 else 1.0
         norms["overshoot"] = float(max(0.0, numeric.max() - fine[name].max(), fine[name].min() - numeric.min())
                                    / scale)
         norms["range"] = value_range
+        if blast and name in ("density", "pressure"):
+            spacing = float(np.sqrt(run.fields["volume"].mean()))
+            norms["radial_scatter"] = radial_scatter(x, numeric, spacing, value_range)
         errors[name] = norms
     summary = run.summary
     walls = summary.get("wall_seconds", {})
@@ -117,7 +192,8 @@ def compare_run(run: LoadedRun) -> dict:
         "time": run.time,
         "step": run.step,
         "particles": int(run.fields["volume"].size),
-        "normalisation": "volume-weighted over particles, divided by the reference's range (max - min)",
+        "normalisation": ("volume-weighted over particles, divided by the reference's range (max - min)"
+                          + ("; particles compared at their radius, velocity = radial component" if blast else "")),
         "errors": errors,
         "cost": {
             "status": summary.get("status"),

@@ -41,3 +41,49 @@ def plot_profiles_1d(path: Path, x: np.ndarray, fields: dict, reference: dict, x
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_blast(path: Path, radius: np.ndarray, positions: np.ndarray, density: np.ndarray, r_fine: np.ndarray,
+               reference_density: np.ndarray, title: str) -> Path:
+    """Density of every particle against its radius over the reference (paper Fig. 7) and a map (Fig. 6)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.tri import Triangulation
+
+    fig, (ax_r, ax_map) = plt.subplots(1, 2, figsize=(12, 5))
+    ax_r.plot(radius, density, ".", ms=1.0, color="tab:blue", alpha=0.5, label="particles")
+    ax_r.plot(r_fine, reference_density, "k-", lw=1.0, label="radial FV reference")
+    ax_r.set_xlabel("r [m]")
+    ax_r.set_ylabel(LABELS["density"])
+    ax_r.grid(alpha=0.3)
+    ax_r.legend(fontsize=8, markerscale=8)
+    tri = Triangulation(positions[:, 0], positions[:, 1])
+    image = ax_map.tripcolor(tri, density, shading="gouraud", cmap="viridis")
+    ax_map.set_aspect("equal")
+    ax_map.set_xlabel("x [m]")
+    ax_map.set_ylabel("y [m]")
+    fig.colorbar(image, ax=ax_map, label=LABELS["density"])
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_comparison(loaded) -> Path:
+    """compare.png for a loaded run, in the form its reference calls for."""
+    from .compare import blast_radius, reference_profiles
+    case = loaded.case
+    fields = loaded.fields
+    title = f"{case.case.name}: t = {loaded.time:.3g} s, {fields['volume'].size} particles"
+    path = loaded.directory / "compare.png"
+    if case.reference.kind == "radial_fv":
+        radius = blast_radius(case, fields["position"])
+        r_fine = np.linspace(0.0, float(radius.max()), 4001)
+        ref = reference_profiles(case, r_fine, loaded.time)
+        return plot_blast(path, radius, fields["position"], fields["density"], r_fine, ref["density"], title)
+    lo, hi = case.particles.bounding_box()[0]
+    x_fine = np.linspace(lo, hi, 4001)
+    ref = reference_profiles(case, x_fine, loaded.time)
+    return plot_profiles_1d(path, fields["position"][:, 0], fields, ref, x_fine, title)

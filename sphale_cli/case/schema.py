@@ -120,7 +120,83 @@ class CartesianParticles(Section):
         return [max(2, int(round((hi - lo) / self.spacing))) for lo, hi in self.bounds]
 
 
-Particles = Annotated[Union[CartesianParticles], Field(discriminator="layout")]
+    def bounding_box(self) -> list[list[float]]:
+        return [list(pair) for pair in self.bounds]
+
+
+class DiscDomain(Section):
+    kind: Literal["disc"]
+    centre: list[FiniteFloat] = Field(description="Centre [x, y] [m].")
+    radius: PositiveFloat = Field(description="Radius [m].")
+
+    @field_validator("centre")
+    @classmethod
+    def _two(cls, value):
+        if len(value) != 2:
+            raise ValueError(f"centre = {value} must have 2 components")
+        return value
+
+    def bounding_box(self) -> list[list[float]]:
+        (cx, cy), r = self.centre, self.radius
+        return [[cx - r, cx + r], [cy - r, cy + r]]
+
+
+class RectangleDomain(Section):
+    kind: Literal["rectangle"]
+    bounds: list[list[FiniteFloat]] = Field(description="[[xmin, xmax], [ymin, ymax]] [m].")
+
+    @model_validator(mode="after")
+    def _check(self):
+        if len(self.bounds) != 2:
+            raise ValueError(f"bounds = {self.bounds} must give 2 axes")
+        for axis, pair in enumerate(self.bounds):
+            if len(pair) != 2 or not pair[1] > pair[0]:
+                raise ValueError(f"bounds[{axis}] = {pair} is not allowed: it must be [lo, hi] with hi > lo")
+        return self
+
+    def bounding_box(self) -> list[list[float]]:
+        return [list(pair) for pair in self.bounds]
+
+
+Domain2D = Annotated[Union[DiscDomain, RectangleDomain], Field(discriminator="kind")]
+
+
+class RadialParticles(Section):
+    """Concentric rings at spacing dx inside a disc, about 2 pi r / dx particles per ring."""
+    layout: Literal["radial"]
+    domain: DiscDomain
+    spacing: PositiveFloat = Field(description="Ring spacing and nominal particle spacing dx [m].")
+
+    def bounding_box(self) -> list[list[float]]:
+        return self.domain.bounding_box()
+
+
+class DelaunayParticles(Section):
+    """Barycentres of a Delaunay triangulation of a quasi-uniform point set; volume = triangle area."""
+    layout: Literal["delaunay"]
+    domain: Domain2D
+    spacing: PositiveFloat = Field(description="Nominal particle spacing dx (sqrt of the mean volume) [m].")
+    seed: int = Field(0, ge=0, description="Seed of the generating points' jitter.")
+
+    def bounding_box(self) -> list[list[float]]:
+        return self.domain.bounding_box()
+
+
+class RandomParticles(Section):
+    """The Delaunay layout with each particle displaced by a random fraction of its local spacing."""
+    layout: Literal["random"]
+    domain: Domain2D
+    spacing: PositiveFloat = Field(description="Nominal particle spacing dx [m].")
+    seed: int = Field(0, ge=0, description="Seed of the layout and of the displacements.")
+    amplitude: float = Field(0.25, gt=0.0, le=1.0, description="Largest displacement as a fraction of the "
+                             "local spacing sqrt(V), in (0, 1].")
+
+    def bounding_box(self) -> list[list[float]]:
+        return self.domain.bounding_box()
+
+
+Particles = Annotated[Union[CartesianParticles, RadialParticles, DelaunayParticles, RandomParticles],
+                      Field(discriminator="layout")]
 
 
 # --- [initial] ------------------------------------------------------------------------
@@ -143,7 +219,47 @@ class RiemannInitial(Section):
     right: FluidState
 
 
-Initial = Annotated[Union[RiemannInitial], Field(discriminator="kind")]
+class BlastInitial(Section):
+    """The inside state within a circle (1D: an interval) of the given radius, the outside state beyond."""
+    kind: Literal["blast"]
+    centre: list[FiniteFloat] = Field(description="Centre of the blast, D components [m].")
+    radius: PositiveFloat = Field(description="Radius of the high-pressure region [m]; r <= radius is inside.")
+    inside: FluidState
+    outside: FluidState
+
+
+class UniformInitial(Section):
+    """One state everywhere."""
+    kind: Literal["uniform"]
+    state: FluidState
+
+
+Initial = Annotated[Union[RiemannInitial, BlastInitial, UniformInitial], Field(discriminator="kind")]
+
+
+# --- [boundaries] ---------------------------------------------------------------------
+class FreeSide(Section):
+    """Nothing beyond the edge: truncated kernel support (waves must not reach it)."""
+    kind: Literal["free"]
+
+
+class PeriodicSide(Section):
+    """Neighbours across the period; the opposite side must be periodic too."""
+    kind: Literal["periodic"]
+
+
+SideCondition = Annotated[Union[FreeSide, PeriodicSide], Field(discriminator="kind")]
+_FREE = FreeSide(kind="free")
+
+
+class Boundaries(Section):
+    left: SideCondition = Field(_FREE, description="x = xmin.")
+    right: SideCondition = Field(_FREE, description="x = xmax.")
+    bottom: SideCondition = Field(_FREE, description="y = ymin (2D only).")
+    top: SideCondition = Field(_FREE, description="y = ymax (2D only).")
+
+    def periodic_axes(self) -> list[bool]:
+        return [self.left.kind == "periodic", self.bottom.kind == "periodic"]
 
 
 # --- [scheme] -------------------------------------------------------------------------
@@ -223,7 +339,13 @@ class NoReference(Section):
     kind: Literal["none"]
 
 
-Reference = Annotated[Union[ExactRiemannReference, NoReference], Field(discriminator="kind")]
+class RadialFVReference(Section):
+    """Fine-mesh 1D finite-volume solution in cylindrical symmetry (second order), for blast cases."""
+    kind: Literal["radial_fv"]
+    cells: int = Field(8000, ge=100, description="Cells over the disc radius.")
+
+
+Reference = Annotated[Union[ExactRiemannReference, RadialFVReference, NoReference], Field(discriminator="kind")]
 
 
 # --- the case -------------------------------------------------------------------------
@@ -233,6 +355,7 @@ class Case(Section):
     fluid: Fluid = Fluid()
     frame: Frame
     particles: Particles
+    boundaries: Boundaries = Boundaries()
     initial: Initial
     scheme: Scheme = Scheme()
     mood: Mood = Mood()
@@ -243,36 +366,66 @@ class Case(Section):
     @model_validator(mode="after")
     def _consistent(self):
         dim = self.case.dimension
-        if len(self.particles.bounds) != dim:
-            raise ValueError(f"particles.bounds has {len(self.particles.bounds)} axes but case.dimension = {dim}")
+        box = self.particles.bounding_box()
+        if len(box) != dim:
+            raise ValueError(f"particles (layout {self.particles.layout!r}) span {len(box)} axes but "
+                             f"case.dimension = {dim}")
         if self.fluid.body_force is not None and len(self.fluid.body_force) != dim:
             raise ValueError(f"fluid.body_force = {self.fluid.body_force} must have {dim} components")
+        self._check_boundaries(dim)
         if isinstance(self.initial, RiemannInitial):
             self._check_riemann(self.initial, dim)
+        elif isinstance(self.initial, BlastInitial):
+            if len(self.initial.centre) != dim:
+                raise ValueError(f"initial.centre = {self.initial.centre} must have {dim} components")
+            self._check_states({"inside": self.initial.inside, "outside": self.initial.outside}, dim)
+        elif isinstance(self.initial, UniformInitial):
+            self._check_states({"state": self.initial.state}, dim)
         if isinstance(self.reference, ExactRiemannReference):
             if dim != 1 or not isinstance(self.initial, RiemannInitial):
                 raise ValueError("reference.kind = 'exact_riemann' needs a 1D case with initial.kind = 'riemann'")
             if self.fluid.viscosity > 0.0:
                 raise ValueError("reference.kind = 'exact_riemann' is for inviscid flow: fluid.viscosity must be 0")
+        if isinstance(self.reference, RadialFVReference):
+            if dim != 2 or not isinstance(self.initial, BlastInitial):
+                raise ValueError("reference.kind = 'radial_fv' needs a 2D case with initial.kind = 'blast'")
+            if self.fluid.viscosity > 0.0:
+                raise ValueError("reference.kind = 'radial_fv' is for inviscid flow: fluid.viscosity must be 0")
         return self
 
-    def _check_riemann(self, init: RiemannInitial, dim: int) -> None:
-        lo, hi = self.particles.bounds[0]
-        if not lo < init.interface < hi:
-            raise ValueError(f"initial.interface = {init.interface} must lie inside particles.bounds[0] = {[lo, hi]}")
-        for side in ("left", "right"):
-            state: FluidState = getattr(init, side)
+    def _check_boundaries(self, dim: int) -> None:
+        b = self.boundaries
+        for low, high in (("left", "right"), ("bottom", "top")):
+            a, c = getattr(b, low).kind, getattr(b, high).kind
+            if (a == "periodic") != (c == "periodic"):
+                raise ValueError(f"boundaries.{low}.kind = {a!r} and boundaries.{high}.kind = {c!r}: "
+                                 "a periodic side needs a periodic opposite side")
+        if dim == 1 and (b.bottom.kind != "free" or b.top.kind != "free"):
+            raise ValueError("boundaries.bottom and boundaries.top are for 2D cases only")
+        if any(b.periodic_axes()) and not isinstance(self.particles, CartesianParticles):
+            raise ValueError(f"periodic boundaries need particles.layout = 'cartesian' (a box), "
+                             f"not {self.particles.layout!r}")
+
+    def _check_states(self, states: dict, dim: int) -> None:
+        for name, state in states.items():
+            where = f"initial.{name}"
             if len(state.velocity) != dim:
-                raise ValueError(f"initial.{side}.velocity = {state.velocity} must have {dim} components")
+                raise ValueError(f"{where}.velocity = {state.velocity} must have {dim} components")
             if isinstance(self.eos, TaitEOS) and state.pressure is not None:
-                raise ValueError(f"initial.{side}.pressure = {state.pressure} is not allowed for eos.kind = "
+                raise ValueError(f"{where}.pressure = {state.pressure} is not allowed for eos.kind = "
                                  "'tait': pressure follows from density; remove it")
             if isinstance(self.eos, TammannEOS):
                 if state.pressure is None:
-                    raise ValueError(f"initial.{side}.pressure is required for eos.kind = 'tammann'")
+                    raise ValueError(f"{where}.pressure is required for eos.kind = 'tammann'")
                 if not state.pressure + self.eos.pc > 0.0:
-                    raise ValueError(f"initial.{side}.pressure = {state.pressure} is not allowed: "
+                    raise ValueError(f"{where}.pressure = {state.pressure} is not allowed: "
                                      f"p + pc must be > 0 (pc = {self.eos.pc})")
+
+    def _check_riemann(self, init: RiemannInitial, dim: int) -> None:
+        lo, hi = self.particles.bounding_box()[0]
+        if not lo < init.interface < hi:
+            raise ValueError(f"initial.interface = {init.interface} must lie inside the particles' x range {[lo, hi]}")
+        self._check_states({"left": init.left, "right": init.right}, dim)
 
     # --- derived facts the rest of the code asks for -----------------------------------
     @property

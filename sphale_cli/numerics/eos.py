@@ -24,6 +24,19 @@ def tait_sound_speed(rho, params):
     return c0 * (rho / rho0) ** (0.5 * (gamma - 1.0))
 
 
+@nb.njit(cache=True, inline="always")
+def tait_pressure_and_sound_speed(rho, params):
+    """Both with one power: c^2 = dp/drho = c0^2 (rho/rho0)^(gamma - 1)."""
+    rho0, c0, gamma, p0 = params[0], params[1], params[2], params[3]
+    ratio = rho / rho0
+    ig = int(gamma)
+    if ig == gamma and 0 < ig <= 16:
+        power = ratio ** ig  # repeated multiplication: several times cheaper than pow()
+    else:
+        power = ratio ** gamma
+    return rho0 * c0 * c0 / gamma * (power - 1.0) + p0, c0 * np.sqrt(power / ratio)
+
+
 @nb.njit(cache=True)
 def tait_density(p, params):
     rho0, c0, gamma, p0 = params[0], params[1], params[2], params[3]

@@ -7,7 +7,7 @@ speed of the moving frame. The result is written to ``out`` (conservative rows).
 import numba as nb
 import numpy as np
 
-from .eos import STIFFENED, stiffened_energy, stiffened_sound_speed, tait_pressure, tait_sound_speed
+from .eos import STIFFENED, stiffened_energy, stiffened_sound_speed, tait_pressure_and_sound_speed
 
 
 @nb.njit(cache=True, inline="always")
@@ -24,7 +24,8 @@ def closure(q, dim, eos_kind, eos):
         return p, stiffened_sound_speed(rho, p, eos), rho * (stiffened_energy(rho, p, eos) + 0.5 * u2)
     if rho <= 0.0:
         return np.nan, np.nan, 0.0
-    return tait_pressure(rho, eos), tait_sound_speed(rho, eos), 0.0
+    p, c = tait_pressure_and_sound_speed(rho, eos)
+    return p, c, 0.0
 
 
 @nb.njit(cache=True, inline="always")
@@ -53,7 +54,7 @@ def _jump(qL, eL, qR, eR, dim, energy, v):
     return eR - eL
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out):
     """Rusanov (local Lax-Friedrichs) in the moving frame: 1/2 (H_L + H_R) . n - 1/2 S (U_R - U_L),
     S = max(|u_L . n - wn| + c_L, |u_R . n - wn| + c_R). hL, hR are scratch rows."""

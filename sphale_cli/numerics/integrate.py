@@ -5,6 +5,9 @@ never a loop over particles or pairs.
 """
 from __future__ import annotations
 
+import time
+from collections import defaultdict
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numba as nb
@@ -100,12 +103,34 @@ def smoothing_length(V: np.ndarray, beta: float, dim: int) -> np.ndarray:
     return beta * V ** (1.0 / dim)
 
 
-def build_geometry(x: np.ndarray, V: np.ndarray, physics: Physics, domain: Domain) -> Geometry:
+class PhaseTimer:
+    """Wall seconds per solver phase (neighbours, mls, fluxes, mood, ...), for benchmarks and summaries."""
+
+    def __init__(self):
+        self.seconds = defaultdict(float)
+
+    @contextmanager
+    def __call__(self, phase: str):
+        tick = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[phase] += time.perf_counter() - tick
+
+    def reset(self):
+        self.seconds.clear()
+
+
+def build_geometry(x: np.ndarray, V: np.ndarray, physics: Physics, domain: Domain,
+                   timer: PhaseTimer | None = None) -> Geometry:
     """Everything that depends on positions and volumes only."""
+    timer = timer or PhaseTimer()
     h = smoothing_length(V, physics.beta, physics.dim)
-    start, index, disp = find_neighbours(x, h, x.shape[0], domain.lower, domain.period)
-    dist, kern, gradw, self_kern = pair_kernels(start, index, disp, h)
-    grad_w, hess_w, ok = build_operators(start, disp, kern, self_kern, h)
+    with timer("neighbours"):
+        start, index, disp = find_neighbours(x, h, x.shape[0], domain.lower, domain.period)
+        dist, kern, gradw, self_kern = pair_kernels(start, index, disp, h)
+    with timer("mls_operators"):
+        grad_w, hess_w, ok = build_operators(start, disp, kern, self_kern, h)
     return Geometry(start, index, disp, dist, kern, gradw, self_kern, grad_w, hess_w, ok, h)
 
 
@@ -158,7 +183,9 @@ class Integrator:
             self.next_order[high] = low
         self.with_hessian = self.top_order >= 3
         self.physics_tuple = (physics.eos_kind, physics.eos, physics.lagrangian, physics.body_force)
-        self.fixed_geometry = None if physics.lagrangian else build_geometry(state.x, state.V, physics, domain)
+        self.timer = PhaseTimer()
+        self.fixed_geometry = (None if physics.lagrangian
+                               else build_geometry(state.x, state.V, physics, domain, self.timer))
         n, nvar = state.VU.shape
         self._dVU = np.zeros((n, nvar))
         self._dV = np.zeros(n)
@@ -167,7 +194,7 @@ class Integrator:
     def geometry(self, state: ParticleState) -> Geometry:
         if self.fixed_geometry is not None:
             return self.fixed_geometry
-        return build_geometry(state.x, state.V, self.physics, self.domain)
+        return build_geometry(state.x, state.V, self.physics, self.domain, self.timer)
 
     def stable_dt(self, state: ParticleState, cfl: float, viscous_cfl: float) -> float:
         prim, _, c = primitives(state.U, self.physics.eos_kind, self.physics.eos)
@@ -193,37 +220,43 @@ class Integrator:
         return yk, StepReport(order, iterations, fallbacks)
 
     def _stage(self, y0: ParticleState, yk: ParticleState, dt: float, a0: float, a1: float):
+        timer = self.timer
         geo = self.geometry(yk)
         n = yk.V.size
         Uk = yk.U
-        prim, p, c = primitives(Uk, self.physics.eos_kind, self.physics.eos)
-        slopes = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, self.with_hessian)
+        with timer("mls_derivatives"):
+            prim, p, c = primitives(Uk, self.physics.eos_kind, self.physics.eos)
+            slopes = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, self.with_hessian)
         ppd = np.where(geo.mls_ok, self.top_order, self.lowest_order).astype(np.int8)
         fields = (prim, Uk, yk.V, p, c)
         rates = (self._dVU, self._dV, self._dx)
         out = ParticleState(np.empty_like(yk.x), np.empty_like(yk.V), np.empty_like(yk.VU))
         everyone = np.arange(n)
 
-        def evaluate(active):
-            compute_rates(active, ppd, geo.as_tuple(), fields, slopes, self.physics_tuple, rates)
-            _combine(active, a0, a1, dt, y0.x, y0.V, y0.VU, yk.x, yk.V, yk.VU,
-                     self._dx, self._dV, self._dVU, out.x, out.V, out.VU)
+        def evaluate(active, phase):
+            with timer(phase):
+                compute_rates(active, ppd, geo.as_tuple(), fields, slopes, self.physics_tuple, rates)
+                _combine(active, a0, a1, dt, y0.x, y0.V, y0.VU, yk.x, yk.V, yk.VU,
+                         self._dx, self._dV, self._dVU, out.x, out.V, out.VU)
 
-        evaluate(everyone)
+        evaluate(everyone, "fluxes")
         extra = 0
         mood = self.mood
         if mood.enabled and self.top_order > self.lowest_order:
-            lower, upper = local_bounds(geo.start, geo.index, Uk)
+            with timer("mood_detect"):
+                lower, upper = local_bounds(geo.start, geo.index, Uk)
             check = everyone
             while True:
-                flagged = detect(check, ppd, self.lowest_order, out.VU, out.V, out.x, lower, upper,
-                                 mood.delta_abs, mood.delta_rel, mood.pad, mood.nad,
-                                 self.physics.eos_kind, self.physics.eos)
+                with timer("mood_detect"):
+                    flagged = detect(check, ppd, self.lowest_order, out.VU, out.V, out.x, lower, upper,
+                                     mood.delta_abs, mood.delta_rel, mood.pad, mood.nad,
+                                     self.physics.eos_kind, self.physics.eos)
                 if flagged.size == 0:
                     break
-                _lower_orders(flagged, ppd, self.next_order)
-                check = neighbourhood(flagged, geo.start, geo.index, n)
-                evaluate(check)
+                with timer("mood_detect"):
+                    _lower_orders(flagged, ppd, self.next_order)
+                    check = neighbourhood(flagged, geo.start, geo.index, n)
+                evaluate(check, "mood_recompute")
                 extra += 1
         return out, ppd, extra
 

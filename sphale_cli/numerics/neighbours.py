@@ -5,6 +5,8 @@ The result is a compressed row list: the neighbours of particle i are
 image across periodic directions); i itself is not listed. A pair is kept when
 ``|r_j - r_i| < 2 h_ij``, ``h_ij = (h_i + h_j)/2``, the cubic spline's support.
 Only the first ``n_query`` points get a list (ghost points are found, never queried).
+A periodic length must be at least twice the largest support, so that a pair meets
+through one image only.
 """
 import numba as nb
 import numpy as np
@@ -27,7 +29,10 @@ def _grid(x, lower, period, cell):
     origin = np.zeros(2)
     for d in range(dim):
         if period[d] > 0.0:
-            ncell[d] = max(1, int(period[d] // cell))
+            # fewer than 3 cells would visit a cell twice: then one cell spans the period
+            ncell[d] = int(period[d] // cell)
+            if ncell[d] < 3:
+                ncell[d] = 1
             origin[d] = lower[d]
         else:
             origin[d] = x[:, d].min()
@@ -75,7 +80,7 @@ def _visit(i, x, h, period, ncell, flat, cell_start, members, out_index, out_dis
         ny = cy + oy
         if dim == 2:
             if period[1] > 0.0:
-                if ncell[1] < 3 and oy != 0:
+                if ncell[1] == 1 and oy != 0:
                     continue
                 ny %= ncell[1]
             elif ny < 0 or ny >= ncell[1]:
@@ -83,7 +88,7 @@ def _visit(i, x, h, period, ncell, flat, cell_start, members, out_index, out_dis
         for ox in range(-1, 2):
             nx = cx + ox
             if period[0] > 0.0:
-                if ncell[0] < 3 and ox != 0:
+                if ncell[0] == 1 and ox != 0:
                     continue
                 nx %= ncell[0]
             elif nx < 0 or nx >= ncell[0]:

@@ -6,8 +6,7 @@ variable across a contact. Tait states have no energy column anywhere.
 import numba as nb
 import numpy as np
 
-from .eos import (STIFFENED, stiffened_energy, stiffened_pressure, stiffened_sound_speed, tait_pressure,
-                  tait_sound_speed)
+from .eos import STIFFENED, stiffened_energy, stiffened_pressure, stiffened_sound_speed, tait_pressure_and_sound_speed
 
 
 @nb.njit(cache=True)
@@ -19,7 +18,7 @@ def pressure_and_sound_speed(rho, u2, energy_column, eos_kind, eos):
         return p, stiffened_sound_speed(rho, p, eos)
     if rho <= 0.0:
         return np.nan, np.nan
-    return tait_pressure(rho, eos), tait_sound_speed(rho, eos)
+    return tait_pressure_and_sound_speed(rho, eos)
 
 
 @nb.njit(cache=True, parallel=True)
