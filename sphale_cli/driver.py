@@ -113,6 +113,7 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
     except Instability:
         pass  # compiled all the same; the real first step reports it
     warmup = time.perf_counter() - tick
+    integrator.timer.reset()
 
     snapshots.write(state, order, 0.0, 0)
     t, step = 0.0, 0
@@ -192,6 +193,7 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
             "output": snapshots.seconds,
             "total": setup_seconds + warmup + total,
         },
+        "solver_phase_seconds": dict(integrator.timer.seconds),
         "seconds_per_step": solve_seconds / step if step else None,
         "particle_steps_per_second": n * step / solve_seconds if solve_seconds > 0 else None,
         "mood": {**mood_stats, "enabled": sim.mood.enabled,

@@ -10,14 +10,14 @@ with alpha = 0 (planar, r is just x), 1 (cylindrical) or 2 (spherical), for
 * the barotropic Tait EOS (mass and radial momentum only), and
 * the stiffened gas (mass, momentum, total energy),
 
-on a uniform mesh of annular cells fine enough (10^4 cells and more) to serve
-as the reference that the particle solutions are compared against.
+on a uniform mesh fine enough (10^4 cells and more) to serve as the reference
+that the particle solutions are compared against.
 
 Discretisation, and why:
 
 * Finite volumes on annular cells, face "areas" A = r^alpha and cell volumes
   V = int r^alpha dr (the 2 pi or 4 pi factors cancel). Mass and energy are then
-  conserved to round-off, whatever the geometry.
+  conserved to round-off, whatever the geometry, and A = 0 on the axis.
 * The geometric pressure source is integrated as p_i (A_{i+1/2} - A_{i-1/2}),
   and the momentum update is written as
       V_i d_t (rho u)_i = -[A_{i+1/2} (F_{i+1/2} - p_i) - A_{i-1/2} (F_{i-1/2} - p_i)],
@@ -28,13 +28,14 @@ Discretisation, and why:
 * MUSCL reconstruction of the primitive variables (rho, u[, p]) with a TVD
   limiter (MC by default, minmod optional), HLL flux for Tait (no contact wave
   to resolve) and HLLC for the stiffened gas (keeps the contact sharp), and
-  third-order SSP Runge-Kutta (Shu-Osher): second order in smooth regions and
-  no new extrema at the shock.
-* Ghost cells: mirror at r = 0 (u -> -u, the symmetry axis or a planar wall),
-  zero gradient at r = r_max.
+  third-order SSP Runge-Kutta (Shu-Osher): second order in smooth regions, no
+  new extrema at the shock.
+* Ghost cells: mirror at r = 0 (u -> -u: the symmetry axis, or a wall in the
+  planar case), zero gradient at r = r_max.
 
-The cell loops and the time loop are compiled with numba, so 2 * 10^4 cells to
-t = 1e-5 s take about a second.
+The cell loops and the time loop are compiled with numba, one specialised
+kernel per equation of state over 1D arrays (a generic kernel branching on the
+EOS inside the face loop ran three times slower).
 """
 
 from __future__ import annotations
@@ -56,7 +57,13 @@ _LIMITERS = {"minmod": 0, "mc": 1}
 _MINMOD = 0
 
 #: Ghost cells on each side: MUSCL needs the slope in the first ghost cell.
+#: Cell i is entry i + _GHOSTS of a padded array; face j (at r = j dr) lies
+#: between entries j + _GHOSTS - 1 and j + _GHOSTS.
 _GHOSTS = 2
+
+#: Compiled with numpy's error model: a division by zero gives inf/nan (caught
+#: by the signal-speed check) instead of a per-division Python-exception test.
+_JIT = {"cache": True, "error_model": "numpy"}
 
 Profile = Callable[[np.ndarray], np.ndarray]
 
@@ -120,8 +127,9 @@ def _cell_centres(r_max: float, n_cells: int) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- equations of state
-# Tait parameters: (1/rho0, B = rho0 c0^2/gamma, gamma, p0); stiffened gas: (gamma, pc).
-# They are precomputed so that the per-face work has as few divisions as possible.
+# Parameters are packed once, with the inverses the kernels need, so that the
+# per-face work has as few divisions as possible:
+#   Tait: (1/rho0, B = rho0 c0^2/gamma, gamma, p0); stiffened gas: (gamma, pc, 1/(gamma-1)).
 
 #: Integer exponents up to this are raised by repeated multiplication.
 _MAX_INTEGER_EXPONENT = 16
@@ -131,9 +139,13 @@ def _tait_params(rho0: float, c0: float, gamma: float, p0: float) -> np.ndarray:
     return np.array([1.0 / rho0, rho0 * c0**2 / gamma, gamma, p0])
 
 
-@nb.njit(cache=True)
+def _stiffened_params(gamma: float, pc: float) -> np.ndarray:
+    return np.array([gamma, pc, 1.0 / (gamma - 1.0)])
+
+
+@nb.njit(**_JIT)
 def _power(base, exponent):
-    """base^exponent, by multiplication when the exponent is a small integer.
+    """base^exponent, by binary exponentiation when the exponent is a small integer.
 
     The Tait pressure is evaluated at every face of every stage; for water's
     gamma = 7 this avoids a log and an exp per evaluation, which would
@@ -143,7 +155,7 @@ def _power(base, exponent):
         remaining = int(exponent)
         result = 1.0
         square = base
-        while remaining > 0:  # binary exponentiation: short dependency chain
+        while remaining > 0:
             if remaining & 1:
                 result *= square
             square *= square
@@ -152,13 +164,13 @@ def _power(base, exponent):
     return math.exp(exponent * math.log(base))
 
 
-@nb.njit(cache=True)
+@nb.njit(**_JIT)
 def _tait_shifted_pressure(rho, params):
     """p - p0 + B = B (rho/rho0)^gamma, the pressure measured from the vacuum state."""
     return params[1] * _power(rho * params[0], params[2])
 
 
-@nb.njit(cache=True)
+@nb.njit(**_JIT)
 def _tait_pressure(rho, params):
     """p = B ((rho/rho0)^gamma - 1) + p0.
 
@@ -169,55 +181,58 @@ def _tait_pressure(rho, params):
     return _tait_shifted_pressure(rho, params) - params[1] + params[3]
 
 
-@nb.njit(cache=True)
+@nb.njit(**_JIT)
 def _tait_sound_speed(rho, params):
     """c = c0 (rho/rho0)^((gamma-1)/2), written as sqrt(gamma (p - p0 + B) / rho)."""
     return math.sqrt(params[2] * _tait_shifted_pressure(rho, params) / rho)
 
 
-@nb.njit(cache=True)
-def _stiffened_sound_speed(rho, p, params):
+@nb.njit(**_JIT)
+def _stiffened_pressure(rho, momentum, energy, params):
+    """p = (gamma - 1) (E - (rho u)^2 / (2 rho)) - gamma pc."""
     gamma, pc = params[0], params[1]
-    return math.sqrt(gamma * (p + pc) / rho)
+    return (gamma - 1.0) * (energy - 0.5 * momentum * momentum / rho) - gamma * pc
 
 
-@nb.njit(cache=True)
+@nb.njit(**_JIT)
+def _stiffened_sound_speed(rho, p, params):
+    return math.sqrt(params[0] * (p + params[1]) / rho)
+
+
+@nb.njit(**_JIT)
 def _stiffened_total_energy(rho, u, p, params):
     """E = rho e + rho u^2 / 2 with rho e = (p + gamma pc) / (gamma - 1)."""
-    gamma, pc = params[0], params[1]
-    return (p + gamma * pc) / (gamma - 1.0) + 0.5 * rho * u * u
+    return (p + params[0] * params[1]) * params[2] + 0.5 * rho * u * u
 
 
 # ------------------------------------------------------------------ Riemann fluxes
 
 
-@nb.njit(cache=True)
+@nb.njit(**_JIT)
 def _hll_tait(rho_l, u_l, c_l, rho_r, u_r, c_r, params):
-    """HLL flux (mass, momentum, 0) with Davis wave-speed estimates.
+    """HLL flux (mass, momentum) with Davis wave-speed estimates.
 
-    c_l and c_r are the sound speeds of the cells beside the face (see
-    _face_flux). Written as the central flux minus the HLL dissipation, so that
-    identical left and right states give exactly their physical flux (well
-    balancing). The third component pads the tuple to the stiffened-gas length.
+    Written as the central flux minus the HLL dissipation, so that identical
+    left and right states give exactly their physical flux (well balancing).
     """
     p_l, p_r = _tait_pressure(rho_l, params), _tait_pressure(rho_r, params)
     s_l = min(u_l - c_l, u_r - c_r)
     s_r = max(u_l + c_l, u_r + c_r)
     m_l, m_r = rho_l * u_l, rho_r * u_r
-    f1_l, f1_r = m_l * u_l + p_l, m_r * u_r + p_r
+    g_l, g_r = m_l * u_l + p_l, m_r * u_r + p_r
     if s_l >= 0.0:
-        return m_l, f1_l, 0.0
+        return m_l, g_l
     if s_r <= 0.0:
-        return m_r, f1_r, 0.0
+        return m_r, g_r
     inverse_width = 1.0 / (s_r - s_l)
     upwind = 0.5 * (s_r + s_l) * inverse_width
     jump = s_l * s_r * inverse_width
-    f0 = 0.5 * (m_l + m_r) - upwind * (m_r - m_l) + jump * (rho_r - rho_l)
-    f1 = 0.5 * (f1_l + f1_r) - upwind * (f1_r - f1_l) + jump * (m_r - m_l)
-    return f0, f1, 0.0
+    mass = 0.5 * (m_l + m_r) - upwind * (m_r - m_l) + jump * (rho_r - rho_l)
+    momentum = 0.5 * (g_l + g_r) - upwind * (g_r - g_l) + jump * (m_r - m_l)
+    return mass, momentum
 
 
-@nb.njit(cache=True)
+@nb.njit(**_JIT)
 def _hllc_star_flux(rho, u, p, energy, s_k, s_star):
     """Toro's HLLC flux F*_K = F_K + S_K (U*_K - U_K) on one side of the contact.
 
@@ -229,18 +244,15 @@ def _hllc_star_flux(rho, u, p, energy, s_k, s_star):
     mom_star = mass_star * s_star
     energy_star = factor * (energy + rho * (s_star - u) * (s_star + p / (rho * (s_k - u))))
     mom = rho * u
-    f0 = mom + s_k * (mass_star - rho)
-    f1 = mom * u + p + s_k * (mom_star - mom)
-    f2 = u * (energy + p) + s_k * (energy_star - energy)
-    return f0, f1, f2
+    mass = mom + s_k * (mass_star - rho)
+    momentum = mom * u + p + s_k * (mom_star - mom)
+    energy_flux = u * (energy + p) + s_k * (energy_star - energy)
+    return mass, momentum, energy_flux
 
 
-@nb.njit(cache=True)
+@nb.njit(**_JIT)
 def _hllc_stiffened(rho_l, u_l, p_l, c_l, rho_r, u_r, p_r, c_r, params):
-    """HLLC flux (mass, momentum, energy) for the stiffened gas, Davis wave speeds.
-
-    c_l and c_r are the sound speeds of the cells beside the face (see _face_flux).
-    """
+    """HLLC flux (mass, momentum, energy) for the stiffened gas, Davis wave speeds."""
     s_l = min(u_l - c_l, u_r - c_r)
     s_r = max(u_l + c_l, u_r + c_r)
     e_l = _stiffened_total_energy(rho_l, u_l, p_l, params)
@@ -257,44 +269,19 @@ def _hllc_stiffened(rho_l, u_l, p_l, c_l, rho_r, u_r, p_r, c_r, params):
     return _hllc_star_flux(rho_r, u_r, p_r, e_r, s_r, s_star)
 
 
-# ------------------------------------------------------------ spatial operator
-# Primitive arrays carry _GHOSTS ghost cells on each side: cell i is column
-# i + _GHOSTS, and face j (at r = j dr) lies between columns j + 1 and j + 2.
+# ------------------------------------------------------------ reconstruction
 
 
-@nb.njit(cache=True)
-def _padded_primitives(state, eos, params):
-    """Rows rho, u, p, c (p for both EOS: the cells need it for the pressure source).
-
-    Ghosts mirror the first cells at r = 0 (u odd: symmetry axis or planar
-    wall) and copy the last cell at r_max (zero gradient).
-    """
-    n = state.shape[1]
-    prim = np.empty((4, n + 2 * _GHOSTS))
-    for i in range(n):
-        rho = state[0, i]
-        u = state[1, i] / rho
-        if eos == _TAIT:
-            shifted = _tait_shifted_pressure(rho, params)
-            p = shifted - params[1] + params[3]  # as in _tait_pressure, bit for bit
-            c = math.sqrt(params[2] * shifted / rho)
-        else:
-            gamma, pc = params[0], params[1]
-            p = (gamma - 1.0) * (state[2, i] - 0.5 * rho * u * u) - gamma * pc
-            c = _stiffened_sound_speed(rho, p, params)
-        prim[0, i + _GHOSTS] = rho
-        prim[1, i + _GHOSTS] = u
-        prim[2, i + _GHOSTS] = p
-        prim[3, i + _GHOSTS] = c
-    for k in range(4):
-        parity = -1.0 if k == 1 else 1.0
-        for g in range(_GHOSTS):
-            prim[k, _GHOSTS - 1 - g] = parity * prim[k, _GHOSTS + g]
-            prim[k, n + _GHOSTS + g] = prim[k, n + _GHOSTS - 1]
-    return prim
+@nb.njit(**_JIT)
+def _fill_ghosts(padded, parity):
+    """Ghosts: mirror at r = 0 (parity -1 for the velocity), zero gradient at r_max."""
+    last = padded.size - _GHOSTS - 1
+    for g in range(_GHOSTS):
+        padded[_GHOSTS - 1 - g] = parity * padded[_GHOSTS + g]
+        padded[last + 1 + g] = padded[last]
 
 
-@nb.njit(cache=True)
+@nb.njit(**_JIT)
 def _limited_slope(minus, centre, plus, limiter):
     """TVD-limited undivided slope: zero at extrema, minmod or monotonised central."""
     back = centre - minus
@@ -308,63 +295,140 @@ def _limited_slope(minus, centre, plus, limiter):
     return sign * min(2.0 * a, 2.0 * b, 0.5 * (a + b))
 
 
-@nb.njit(cache=True)
-def _half_slopes(prim, n_reconstructed, limiter):
-    """Half the limited slope of the first n_reconstructed rows, in every column but the outermost."""
-    n_columns = prim.shape[1]
-    half = np.zeros((n_reconstructed, n_columns))
-    for k in range(n_reconstructed):
-        for c in range(1, n_columns - 1):
-            half[k, c] = 0.5 * _limited_slope(prim[k, c - 1], prim[k, c], prim[k, c + 1], limiter)
+@nb.njit(**_JIT)
+def _half_slopes(padded, limiter):
+    """Half the limited slope of every padded entry but the outermost two (left zero).
+
+    A face state is then the cell value plus (right of the cell) or minus (left) this.
+    """
+    half = np.zeros(padded.size)
+    for c in range(1, padded.size - 1):
+        half[c] = 0.5 * _limited_slope(padded[c - 1], padded[c], padded[c + 1], limiter)
     return half
 
 
-@nb.njit(cache=True)
-def _face_flux(prim, half, j, eos, params):
-    """Riemann flux at face j from the MUSCL states of the two cells beside it.
+# ------------------------------------------------------------ spatial operators
 
-    The wave-speed estimates use the sound speeds of those two cells rather than
-    of the reconstructed states: they differ by O(dr), any bound of the signal
-    speeds keeps HLL stable, and it saves two square roots and divisions per
-    face, which is a large share of the solver's cost.
+
+@nb.njit(**_JIT)
+def _conservative_divergence(flux, areas, inverse_volumes, out):
+    """out_i = -(A_out F_out - A_in F_in) / V_i."""
+    for i in range(out.size):
+        out[i] = -(areas[i + 1] * flux[i + 1] - areas[i] * flux[i]) * inverse_volumes[i]
+
+
+@nb.njit(**_JIT)
+def _momentum_divergence(flux, pressure, areas, inverse_volumes, out):
+    """Momentum flux divergence plus the geometric source p_i (A_out - A_in) / V_i.
+
+    Rearranged as -(A_out (F_out - p_i) - A_in (F_in - p_i)) / V_i so that it
+    is exactly zero when both face fluxes equal the cell pressure (rest state).
     """
-    lc = j + _GHOSTS - 1
-    rc = lc + 1
-    rho_l, rho_r = prim[0, lc] + half[0, lc], prim[0, rc] - half[0, rc]
-    u_l, u_r = prim[1, lc] + half[1, lc], prim[1, rc] - half[1, rc]
-    c_l, c_r = prim[3, lc], prim[3, rc]
-    if eos == _TAIT:
-        return _hll_tait(rho_l, u_l, c_l, rho_r, u_r, c_r, params)
-    p_l, p_r = prim[2, lc] + half[2, lc], prim[2, rc] - half[2, rc]
-    return _hllc_stiffened(rho_l, u_l, p_l, c_l, rho_r, u_r, p_r, c_r, params)
+    for i in range(out.size):
+        p = pressure[i + _GHOSTS]
+        out[i] = -(areas[i + 1] * (flux[i + 1] - p) - areas[i] * (flux[i] - p)) * inverse_volumes[i]
 
 
-@nb.njit(cache=True)
-def _residual(state, areas, inverse_volumes, eos, params, limiter):
-    """d_t U: flux divergence on annular cells plus the well-balanced pressure source.
-
-    Momentum: -[A_out (F_out - p_i) - A_in (F_in - p_i)] / V_i, the divergence of
-    the momentum flux plus p_i (A_out - A_in) / V_i, in the form that vanishes
-    exactly for a uniform state at rest.
-    """
-    n_vars, n = state.shape
-    prim = _padded_primitives(state, eos, params)
-    half = _half_slopes(prim, n_vars, limiter)
-    rate = np.empty((n_vars, n))
-    f_in = _face_flux(prim, half, 0, eos, params)
+@nb.njit(**_JIT)
+def _tait_cells(state, params):
+    """Padded cell density, velocity, pressure and sound speed."""
+    n = state.shape[1]
+    rho = np.empty(n + 2 * _GHOSTS)
+    u = np.empty_like(rho)
+    p = np.empty_like(rho)
+    c = np.empty_like(rho)
     for i in range(n):
-        f_out = _face_flux(prim, half, i + 1, eos, params)
-        a_in, a_out, w = areas[i], areas[i + 1], inverse_volumes[i]
-        p = prim[2, i + _GHOSTS]
-        rate[0, i] = -(a_out * f_out[0] - a_in * f_in[0]) * w
-        rate[1, i] = -(a_out * (f_out[1] - p) - a_in * (f_in[1] - p)) * w
-        if n_vars == 3:
-            rate[2, i] = -(a_out * f_out[2] - a_in * f_in[2]) * w
-        f_in = f_out
+        density = state[0, i]
+        rho[i + _GHOSTS] = density
+        u[i + _GHOSTS] = state[1, i] / density
+        p[i + _GHOSTS] = _tait_pressure(density, params)
+        c[i + _GHOSTS] = _tait_sound_speed(density, params)
+    _fill_ghosts(rho, 1.0)
+    _fill_ghosts(u, -1.0)
+    _fill_ghosts(p, 1.0)
+    _fill_ghosts(c, 1.0)
+    return rho, u, p, c
+
+
+@nb.njit(**_JIT)
+def _tait_residual(state, areas, inverse_volumes, params, limiter):
+    """d_t (rho, rho u) for the Tait EOS.
+
+    The HLL wave speeds use the sound speeds of the two cells beside a face, not
+    of the reconstructed states: they differ by O(dr), any bound of the signal
+    speeds keeps HLL stable, and it saves a square root and two divisions per face.
+    """
+    rho, u, p, c = _tait_cells(state, params)
+    half_rho, half_u = _half_slopes(rho, limiter), _half_slopes(u, limiter)
+    n_faces = state.shape[1] + 1
+    mass = np.empty(n_faces)
+    momentum = np.empty(n_faces)
+    for j in range(n_faces):
+        lc = j + _GHOSTS - 1
+        rc = lc + 1
+        mass[j], momentum[j] = _hll_tait(
+            rho[lc] + half_rho[lc], u[lc] + half_u[lc], c[lc],
+            rho[rc] - half_rho[rc], u[rc] - half_u[rc], c[rc], params,
+        )
+    rate = np.empty_like(state)
+    _conservative_divergence(mass, areas, inverse_volumes, rate[0])
+    _momentum_divergence(momentum, p, areas, inverse_volumes, rate[1])
     return rate
 
 
-@nb.njit(cache=True)
+@nb.njit(**_JIT)
+def _stiffened_cells(state, params):
+    """Padded cell density, velocity, pressure and sound speed."""
+    n = state.shape[1]
+    rho = np.empty(n + 2 * _GHOSTS)
+    u = np.empty_like(rho)
+    p = np.empty_like(rho)
+    c = np.empty_like(rho)
+    for i in range(n):
+        density = state[0, i]
+        pressure = _stiffened_pressure(density, state[1, i], state[2, i], params)
+        rho[i + _GHOSTS] = density
+        u[i + _GHOSTS] = state[1, i] / density
+        p[i + _GHOSTS] = pressure
+        c[i + _GHOSTS] = _stiffened_sound_speed(density, pressure, params)
+    _fill_ghosts(rho, 1.0)
+    _fill_ghosts(u, -1.0)
+    _fill_ghosts(p, 1.0)
+    _fill_ghosts(c, 1.0)
+    return rho, u, p, c
+
+
+@nb.njit(**_JIT)
+def _stiffened_residual(state, areas, inverse_volumes, params, limiter):
+    """d_t (rho, rho u, E) for the stiffened gas (cell sound speeds as in _tait_residual)."""
+    rho, u, p, c = _stiffened_cells(state, params)
+    half_rho, half_u, half_p = _half_slopes(rho, limiter), _half_slopes(u, limiter), _half_slopes(p, limiter)
+    n_faces = state.shape[1] + 1
+    mass = np.empty(n_faces)
+    momentum = np.empty(n_faces)
+    energy = np.empty(n_faces)
+    for j in range(n_faces):
+        lc = j + _GHOSTS - 1
+        rc = lc + 1
+        mass[j], momentum[j], energy[j] = _hllc_stiffened(
+            rho[lc] + half_rho[lc], u[lc] + half_u[lc], p[lc] + half_p[lc], c[lc],
+            rho[rc] - half_rho[rc], u[rc] - half_u[rc], p[rc] - half_p[rc], c[rc], params,
+        )
+    rate = np.empty_like(state)
+    _conservative_divergence(mass, areas, inverse_volumes, rate[0])
+    _momentum_divergence(momentum, p, areas, inverse_volumes, rate[1])
+    _conservative_divergence(energy, areas, inverse_volumes, rate[2])
+    return rate
+
+
+@nb.njit(**_JIT)
+def _residual(state, areas, inverse_volumes, eos, params, limiter):
+    if eos == _TAIT:
+        return _tait_residual(state, areas, inverse_volumes, params, limiter)
+    return _stiffened_residual(state, areas, inverse_volumes, params, limiter)
+
+
+@nb.njit(**_JIT)
 def _max_signal_speed(state, eos, params):
     """An upper bound of |u| + c over the cells, for the CFL condition.
 
@@ -374,14 +438,13 @@ def _max_signal_speed(state, eos, params):
     fastest_flow, densest, fastest = 0.0, 0.0, 0.0
     for i in range(state.shape[1]):
         rho = state[0, i]
-        u = abs(state[1, i] / rho)
+        speed = abs(state[1, i] / rho)
         if eos == _TAIT:
-            fastest_flow = max(fastest_flow, u)
+            fastest_flow = max(fastest_flow, speed)
             densest = max(densest, rho)
         else:
-            gamma, pc = params[0], params[1]
-            p = (gamma - 1.0) * (state[2, i] - 0.5 * rho * u * u) - gamma * pc
-            fastest = max(fastest, u + _stiffened_sound_speed(rho, p, params))
+            p = _stiffened_pressure(rho, state[1, i], state[2, i], params)
+            fastest = max(fastest, speed + _stiffened_sound_speed(rho, p, params))
     if eos == _TAIT:
         return fastest_flow + _tait_sound_speed(densest, params)
     return fastest
@@ -390,7 +453,7 @@ def _max_signal_speed(state, eos, params):
 # ------------------------------------------------------------------ time loop
 
 
-@nb.njit(cache=True)
+@nb.njit(**_JIT)
 def _integrate(state, t_end, dr, areas, inverse_volumes, eos, params, cfl, limiter):
     """Shu-Osher SSP-RK3 from t = 0 to t_end; returns the final state and the step count.
 
@@ -519,7 +582,7 @@ def solve_radial_stiffened(
     if not np.all(rho > 0.0) or not np.all(p + pc > 0.0):
         raise ValueError("initial density and p + pc must be positive")
     energy = (p + gamma * pc) / (gamma - 1.0) + 0.5 * rho * u * u
-    params = (gamma, pc)
+    params = _stiffened_params(gamma, pc)
     final = _run(np.stack([rho, rho * u, energy]), r_max, n_cells, t_end, geometry, _STIFFENED, params, cfl, limiter)
     density, velocity = final[0], final[1] / final[0]
     rho_e = final[2] - 0.5 * density * velocity**2
