@@ -33,9 +33,17 @@ Discretisation, and why:
 * Ghost cells: mirror at r = 0 (u -> -u: the symmetry axis, or a wall in the
   planar case), zero gradient at r = r_max.
 
-The cell loops and the time loop are compiled with numba, one specialised
-kernel per equation of state over 1D arrays (a generic kernel branching on the
-EOS inside the face loop ran three times slower).
+Cost. The cell loops and the time loop are compiled with numba, with one
+kernel per equation of state (a generic kernel branching on the EOS inside
+the face loop ran three times slower). Each step evaluates only the window
+of cells that are not uniform and at rest, plus a margin (_active_window):
+outside it the well-balanced residual is exactly zero, so this changes no bit
+of the result, and in the blast the waves cover a fifth of the disc on average.
+2 * 10^4 cells to t = 1e-5 s then take about two seconds.
+
+MC overshoots a strong shock by a few per cent (R2: ~3 % in u, in the cells
+just behind it, at every resolution); limiter="minmod" is monotone there at
+about 1.7 times the L1 error. The blast's shock is weak (~0.4 % in u with MC).
 """
 
 from __future__ import annotations
@@ -55,11 +63,6 @@ _TAIT, _STIFFENED = 0, 1
 #: Limiter codes passed to the compiled kernels.
 _LIMITERS = {"minmod": 0, "mc": 1}
 _MINMOD = 0
-
-#: Ghost cells on each side: MUSCL needs the slope in the first ghost cell.
-#: Cell i is entry i + _GHOSTS of a padded array; face j (at r = j dr) lies
-#: between entries j + _GHOSTS - 1 and j + _GHOSTS.
-_GHOSTS = 2
 
 #: Compiled with numpy's error model: a division by zero gives inf/nan (caught
 #: by the signal-speed check) instead of a per-division Python-exception test.
@@ -171,14 +174,20 @@ def _tait_shifted_pressure(rho, params):
 
 
 @nb.njit(**_JIT)
-def _tait_pressure(rho, params):
-    """p = B ((rho/rho0)^gamma - 1) + p0.
-
-    Formed as a difference with B: an absolute error of ~1e-16 B, far below what
-    the reference resolves. Faces and cells share this function, so a uniform
+def _tait_pressure_from_shifted(shifted, params):
+    """p = (p - p0 + B) - B + p0: one formula for cells and faces, so that a uniform
     state gives bit-identical pressures everywhere (well balancing).
+
+    Forming p as a difference with B costs an absolute error of ~1e-16 B, far
+    below what the reference resolves.
     """
-    return _tait_shifted_pressure(rho, params) - params[1] + params[3]
+    return shifted - params[1] + params[3]
+
+
+@nb.njit(**_JIT)
+def _tait_pressure(rho, params):
+    """p = B ((rho/rho0)^gamma - 1) + p0."""
+    return _tait_pressure_from_shifted(_tait_shifted_pressure(rho, params), params)
 
 
 @nb.njit(**_JIT)
@@ -273,15 +282,6 @@ def _hllc_stiffened(rho_l, u_l, p_l, c_l, rho_r, u_r, p_r, c_r, params):
 
 
 @nb.njit(**_JIT)
-def _fill_ghosts(padded, parity):
-    """Ghosts: mirror at r = 0 (parity -1 for the velocity), zero gradient at r_max."""
-    last = padded.size - _GHOSTS - 1
-    for g in range(_GHOSTS):
-        padded[_GHOSTS - 1 - g] = parity * padded[_GHOSTS + g]
-        padded[last + 1 + g] = padded[last]
-
-
-@nb.njit(**_JIT)
 def _limited_slope(minus, centre, plus, limiter):
     """TVD-limited undivided slope: zero at extrema, minmod or monotonised central."""
     back = centre - minus
@@ -296,147 +296,157 @@ def _limited_slope(minus, centre, plus, limiter):
 
 
 @nb.njit(**_JIT)
-def _half_slopes(padded, limiter):
-    """Half the limited slope of every padded entry but the outermost two (left zero).
+def _half_slopes(values, limiter):
+    """Half the limited slope of every entry but the two ends (left unset: never read).
 
-    A face state is then the cell value plus (right of the cell) or minus (left) this.
+    A face state is the cell value plus (right of the cell) or minus (left) this.
     """
-    half = np.zeros(padded.size)
-    for c in range(1, padded.size - 1):
-        half[c] = 0.5 * _limited_slope(padded[c - 1], padded[c], padded[c + 1], limiter)
+    half = np.empty(values.size)
+    for c in range(1, values.size - 1):
+        half[c] = 0.5 * _limited_slope(values[c - 1], values[c], values[c + 1], limiter)
     return half
 
 
 # ------------------------------------------------------------ spatial operators
+# A residual evaluates the cells [lo, hi) only (see _active_window). Their
+# fluxes sit at faces [lo, hi], which read cells [lo - 2, hi + 1]: each face
+# state uses a slope, and a slope reaches one cell further. The work arrays
+# therefore cover cells [lo - _GHOSTS, hi + _GHOSTS): entry e is cell
+# lo - _GHOSTS + e, and face lo + f lies between entries f + 1 and f + 2.
+# _GHOSTS is also how far a disturbance spreads in one stage.
+
+_GHOSTS = 2
 
 
 @nb.njit(**_JIT)
-def _conservative_divergence(flux, areas, inverse_volumes, out):
-    """out_i = -(A_out F_out - A_in F_in) / V_i."""
-    for i in range(out.size):
-        out[i] = -(areas[i + 1] * flux[i + 1] - areas[i] * flux[i]) * inverse_volumes[i]
+def _source_cell(cell, n):
+    """The mesh cell that supplies a (possibly ghost) cell, and the velocity's parity.
+
+    Mirror at r = 0 (the symmetry axis, or a wall in the planar case: u is odd),
+    zero gradient at r_max.
+    """
+    if cell < 0:
+        return -cell - 1, -1.0
+    if cell >= n:
+        return n - 1, 1.0
+    return cell, 1.0
 
 
 @nb.njit(**_JIT)
-def _momentum_divergence(flux, pressure, areas, inverse_volumes, out):
+def _conservative_divergence(flux, areas, inverse_volumes, lo, hi, out):
+    """out_i = -(A_out F_out - A_in F_in) / V_i for cells [lo, hi)."""
+    for i in range(lo, hi):
+        f = i - lo
+        out[i] = -(areas[i + 1] * flux[f + 1] - areas[i] * flux[f]) * inverse_volumes[i]
+
+
+@nb.njit(**_JIT)
+def _momentum_divergence(flux, pressure, areas, inverse_volumes, lo, hi, out):
     """Momentum flux divergence plus the geometric source p_i (A_out - A_in) / V_i.
 
     Rearranged as -(A_out (F_out - p_i) - A_in (F_in - p_i)) / V_i so that it
     is exactly zero when both face fluxes equal the cell pressure (rest state).
     """
-    for i in range(out.size):
-        p = pressure[i + _GHOSTS]
-        out[i] = -(areas[i + 1] * (flux[i + 1] - p) - areas[i] * (flux[i] - p)) * inverse_volumes[i]
+    for i in range(lo, hi):
+        f = i - lo
+        p = pressure[f + _GHOSTS]
+        out[i] = -(areas[i + 1] * (flux[f + 1] - p) - areas[i] * (flux[f] - p)) * inverse_volumes[i]
 
 
 @nb.njit(**_JIT)
-def _tait_cells(state, params):
-    """Padded cell density, velocity, pressure and sound speed."""
+def _tait_cells(state, params, lo, hi):
+    """Density, velocity, pressure and sound speed of cells [lo - 2, hi + 2), ghosts included."""
     n = state.shape[1]
-    rho = np.empty(n + 2 * _GHOSTS)
-    u = np.empty_like(rho)
-    p = np.empty_like(rho)
-    c = np.empty_like(rho)
-    for i in range(n):
-        density = state[0, i]
-        rho[i + _GHOSTS] = density
-        u[i + _GHOSTS] = state[1, i] / density
-        p[i + _GHOSTS] = _tait_pressure(density, params)
-        c[i + _GHOSTS] = _tait_sound_speed(density, params)
-    _fill_ghosts(rho, 1.0)
-    _fill_ghosts(u, -1.0)
-    _fill_ghosts(p, 1.0)
-    _fill_ghosts(c, 1.0)
+    size = hi - lo + 2 * _GHOSTS
+    rho, u, p, c = np.empty(size), np.empty(size), np.empty(size), np.empty(size)
+    for e in range(size):
+        source, parity = _source_cell(lo - _GHOSTS + e, n)
+        density = state[0, source]
+        inverse_density = 1.0 / density
+        shifted = _tait_shifted_pressure(density, params)  # one power for p and c
+        rho[e] = density
+        u[e] = parity * state[1, source] * inverse_density
+        p[e] = _tait_pressure_from_shifted(shifted, params)
+        c[e] = math.sqrt(params[2] * shifted * inverse_density)
     return rho, u, p, c
 
 
 @nb.njit(**_JIT)
-def _tait_residual(state, areas, inverse_volumes, params, limiter):
-    """d_t (rho, rho u) for the Tait EOS.
+def _tait_residual(state, areas, inverse_volumes, params, limiter, lo, hi, rate):
+    """d_t (rho, rho u) of cells [lo, hi) for the Tait EOS, written into rate.
 
     The HLL wave speeds use the sound speeds of the two cells beside a face, not
     of the reconstructed states: they differ by O(dr), any bound of the signal
     speeds keeps HLL stable, and it saves a square root and two divisions per face.
     """
-    rho, u, p, c = _tait_cells(state, params)
+    rho, u, p, c = _tait_cells(state, params, lo, hi)
     half_rho, half_u = _half_slopes(rho, limiter), _half_slopes(u, limiter)
-    n_faces = state.shape[1] + 1
-    mass = np.empty(n_faces)
-    momentum = np.empty(n_faces)
-    for j in range(n_faces):
-        lc = j + _GHOSTS - 1
-        rc = lc + 1
-        mass[j], momentum[j] = _hll_tait(
+    n_faces = hi - lo + 1
+    mass, momentum = np.empty(n_faces), np.empty(n_faces)
+    for f in range(n_faces):
+        lc, rc = f + 1, f + 2
+        mass[f], momentum[f] = _hll_tait(
             rho[lc] + half_rho[lc], u[lc] + half_u[lc], c[lc],
             rho[rc] - half_rho[rc], u[rc] - half_u[rc], c[rc], params,
         )
-    rate = np.empty_like(state)
-    _conservative_divergence(mass, areas, inverse_volumes, rate[0])
-    _momentum_divergence(momentum, p, areas, inverse_volumes, rate[1])
-    return rate
+    _conservative_divergence(mass, areas, inverse_volumes, lo, hi, rate[0])
+    _momentum_divergence(momentum, p, areas, inverse_volumes, lo, hi, rate[1])
 
 
 @nb.njit(**_JIT)
-def _stiffened_cells(state, params):
-    """Padded cell density, velocity, pressure and sound speed."""
+def _stiffened_cells(state, params, lo, hi):
+    """Density, velocity, pressure and sound speed of cells [lo - 2, hi + 2), ghosts included."""
     n = state.shape[1]
-    rho = np.empty(n + 2 * _GHOSTS)
-    u = np.empty_like(rho)
-    p = np.empty_like(rho)
-    c = np.empty_like(rho)
-    for i in range(n):
-        density = state[0, i]
-        pressure = _stiffened_pressure(density, state[1, i], state[2, i], params)
-        rho[i + _GHOSTS] = density
-        u[i + _GHOSTS] = state[1, i] / density
-        p[i + _GHOSTS] = pressure
-        c[i + _GHOSTS] = _stiffened_sound_speed(density, pressure, params)
-    _fill_ghosts(rho, 1.0)
-    _fill_ghosts(u, -1.0)
-    _fill_ghosts(p, 1.0)
-    _fill_ghosts(c, 1.0)
+    size = hi - lo + 2 * _GHOSTS
+    rho, u, p, c = np.empty(size), np.empty(size), np.empty(size), np.empty(size)
+    for e in range(size):
+        source, parity = _source_cell(lo - _GHOSTS + e, n)
+        density = state[0, source]
+        pressure = _stiffened_pressure(density, state[1, source], state[2, source], params)
+        rho[e] = density
+        u[e] = parity * state[1, source] / density
+        p[e] = pressure
+        c[e] = _stiffened_sound_speed(density, pressure, params)
     return rho, u, p, c
 
 
 @nb.njit(**_JIT)
-def _stiffened_residual(state, areas, inverse_volumes, params, limiter):
-    """d_t (rho, rho u, E) for the stiffened gas (cell sound speeds as in _tait_residual)."""
-    rho, u, p, c = _stiffened_cells(state, params)
+def _stiffened_residual(state, areas, inverse_volumes, params, limiter, lo, hi, rate):
+    """d_t (rho, rho u, E) of cells [lo, hi) for the stiffened gas (wave speeds as for Tait)."""
+    rho, u, p, c = _stiffened_cells(state, params, lo, hi)
     half_rho, half_u, half_p = _half_slopes(rho, limiter), _half_slopes(u, limiter), _half_slopes(p, limiter)
-    n_faces = state.shape[1] + 1
-    mass = np.empty(n_faces)
-    momentum = np.empty(n_faces)
-    energy = np.empty(n_faces)
-    for j in range(n_faces):
-        lc = j + _GHOSTS - 1
-        rc = lc + 1
-        mass[j], momentum[j], energy[j] = _hllc_stiffened(
+    n_faces = hi - lo + 1
+    mass, momentum, energy = np.empty(n_faces), np.empty(n_faces), np.empty(n_faces)
+    for f in range(n_faces):
+        lc, rc = f + 1, f + 2
+        mass[f], momentum[f], energy[f] = _hllc_stiffened(
             rho[lc] + half_rho[lc], u[lc] + half_u[lc], p[lc] + half_p[lc], c[lc],
             rho[rc] - half_rho[rc], u[rc] - half_u[rc], p[rc] - half_p[rc], c[rc], params,
         )
-    rate = np.empty_like(state)
-    _conservative_divergence(mass, areas, inverse_volumes, rate[0])
-    _momentum_divergence(momentum, p, areas, inverse_volumes, rate[1])
-    _conservative_divergence(energy, areas, inverse_volumes, rate[2])
-    return rate
+    _conservative_divergence(mass, areas, inverse_volumes, lo, hi, rate[0])
+    _momentum_divergence(momentum, p, areas, inverse_volumes, lo, hi, rate[1])
+    _conservative_divergence(energy, areas, inverse_volumes, lo, hi, rate[2])
 
 
 @nb.njit(**_JIT)
-def _residual(state, areas, inverse_volumes, eos, params, limiter):
+def _residual(state, areas, inverse_volumes, eos, params, limiter, lo, hi, rate):
+    """d_t U of cells [lo, hi) into rate[:, lo:hi]; the EOS branch sits outside the cell loops."""
     if eos == _TAIT:
-        return _tait_residual(state, areas, inverse_volumes, params, limiter)
-    return _stiffened_residual(state, areas, inverse_volumes, params, limiter)
+        _tait_residual(state, areas, inverse_volumes, params, limiter, lo, hi, rate)
+    else:
+        _stiffened_residual(state, areas, inverse_volumes, params, limiter, lo, hi, rate)
 
 
 @nb.njit(**_JIT)
-def _max_signal_speed(state, eos, params):
-    """An upper bound of |u| + c over the cells, for the CFL condition.
+def _max_signal_speed(state, eos, params, lo, hi):
+    """An upper bound of |u| + c over cells [lo, hi), for the CFL condition.
 
-    For Tait, c grows with rho, so max|u| + c(max rho) bounds it with a single
-    sound-speed evaluation per step.
+    The active window holds every distinct state (see _active_window), so its
+    maximum is the global one. For Tait, c grows with rho, so max|u| + c(max rho)
+    bounds it with one sound-speed evaluation.
     """
     fastest_flow, densest, fastest = 0.0, 0.0, 0.0
-    for i in range(state.shape[1]):
+    for i in range(lo, hi):
         rho = state[0, i]
         speed = abs(state[1, i] / rho)
         if eos == _TAIT:
@@ -452,37 +462,111 @@ def _max_signal_speed(state, eos, params):
 
 # ------------------------------------------------------------------ time loop
 
+#: Residual evaluations per time step (SSP-RK3).
+_STAGES = 3
+
 
 @nb.njit(**_JIT)
-def _integrate(state, t_end, dr, areas, inverse_volumes, eos, params, cfl, limiter):
-    """Shu-Osher SSP-RK3 from t = 0 to t_end; returns the final state and the step count.
+def _is_quiet_pair(state, i):
+    """Cells i and i + 1 hold the same state, at rest."""
+    if state[1, i] != 0.0 or state[1, i + 1] != 0.0:
+        return False
+    for k in range(state.shape[0]):
+        if state[k, i] != state[k, i + 1]:
+            return False
+    return True
+
+
+@nb.njit(**_JIT)
+def _active_window(state, previous_lo, previous_hi):
+    """Cells [lo, hi) outside which the residual stays exactly zero for the next step.
+
+    Beyond the outermost cells that differ from a neighbour or move, the state
+    is uniform and at rest; there the well-balanced residual is exactly zero
+    until a disturbance arrives, and that spreads by at most _GHOSTS cells per
+    stage, hence the margin. Skipping those cells gives bit-identical results
+    and saves most of the work in the blast, whose waves cover a small part of
+    the disc for most of the run.
+
+    Cells outside the previous window were not touched, so only the pairs from
+    previous_lo - 1 to previous_hi can have changed; pass (0, n) the first time.
+    Returns (0, 0) when the whole state is uniform and at rest.
+    """
+    n = state.shape[1]
+    first_pair, stop_pair = max(previous_lo - 1, 0), min(previous_hi, n - 1)
+    lo = first_pair
+    while lo < stop_pair and _is_quiet_pair(state, lo):
+        lo += 1
+    if lo == stop_pair:
+        return 0, 0
+    hi = stop_pair - 1
+    while _is_quiet_pair(state, hi):
+        hi -= 1
+    margin = _STAGES * _GHOSTS
+    return max(lo - margin, 0), min(hi + 2 + margin, n)
+
+
+@nb.njit(**_JIT)
+def _rk_stage(base, previous, rate, dt, weight, lo, hi, out):
+    """out = base + weight ((previous - base) + dt rate) on cells [lo, hi).
+
+    Shu-Osher's stages (u1 = u + dt L(u), u2 = 3/4 u + 1/4 (u1 + dt L(u1)),
+    u3 = 1/3 u + 2/3 (u2 + dt L(u2))) written as increments of u, so that a
+    zero residual leaves a cell bit-for-bit unchanged: 3/4 u + 1/4 u is not
+    always u in floating point.
+    """
+    for k in range(base.shape[0]):
+        for i in range(lo, hi):
+            out[k, i] = base[k, i] + weight * ((previous[k, i] - base[k, i]) + dt * rate[k, i])
+
+
+@nb.njit(**_JIT)
+def _integrate(state, t_end, dr, areas, inverse_volumes, eos, params, cfl, limiter, skip_quiet):
+    """SSP-RK3 (Shu-Osher) from t = 0 to t_end; returns the final state and the step count.
 
     The step is set from the CFL condition at the start of each step and the
-    last one is shortened to land on t_end exactly.
+    last one is shortened to land on t_end exactly. With skip_quiet, only the
+    active window is evaluated (same result, see _active_window).
     """
+    n = state.shape[1]
+    current = state.copy()
+    stage1 = state.copy()  # the stage arrays equal current outside the window at every step start
+    stage2 = state.copy()
+    rate = np.zeros_like(state)
+    lo, hi = 0, n
     t = 0.0
     steps = 0
-    u = state.copy()
     while t < t_end:
-        speed = _max_signal_speed(u, eos, params)
+        if skip_quiet:
+            lo, hi = _active_window(current, lo, hi)
+            if lo == hi:
+                break  # uniform and at rest: nothing will ever change
+        speed = _max_signal_speed(current, eos, params, lo, hi)
         if not (speed > 0.0 and math.isfinite(speed)):
             raise ValueError("non-finite or zero signal speed: the solution broke down")
         dt = cfl * dr / speed
         last = t + dt >= t_end
         if last:
             dt = t_end - t
-        u1 = u + dt * _residual(u, areas, inverse_volumes, eos, params, limiter)
-        u2 = 0.75 * u + 0.25 * (u1 + dt * _residual(u1, areas, inverse_volumes, eos, params, limiter))
-        u = (u + 2.0 * (u2 + dt * _residual(u2, areas, inverse_volumes, eos, params, limiter))) / 3.0
+        _residual(current, areas, inverse_volumes, eos, params, limiter, lo, hi, rate)
+        _rk_stage(current, current, rate, dt, 1.0, lo, hi, stage1)
+        _residual(stage1, areas, inverse_volumes, eos, params, limiter, lo, hi, rate)
+        _rk_stage(current, stage1, rate, dt, 0.25, lo, hi, stage2)
+        _residual(stage2, areas, inverse_volumes, eos, params, limiter, lo, hi, rate)
+        _rk_stage(current, stage2, rate, dt, 2.0 / 3.0, lo, hi, current)
+        stage1[:, lo:hi] = current[:, lo:hi]
+        stage2[:, lo:hi] = current[:, lo:hi]
         steps += 1
         t = t_end if last else t + dt
-    return u, steps
+    return current, steps
 
 
 # ------------------------------------------------------------------ public API
 
 
-def _check_common(r_max: float, n_cells: int, t_end: float, geometry: int, cfl: float) -> None:
+def _check_common(r_max: float, n_cells: int, t_end: float, geometry: int, cfl: float, gamma: float) -> None:
+    if not gamma > 1.0:
+        raise ValueError(f"gamma must exceed 1, got {gamma}")
     if not r_max > 0.0:
         raise ValueError(f"r_max must be positive, got {r_max}")
     if int(n_cells) != n_cells or n_cells < 2:
@@ -515,7 +599,7 @@ def _run(state, r_max, n_cells, t_end, geometry, eos, params, cfl, limiter) -> n
     inverse_volumes = 1.0 / radial_cell_volumes(r_max, n_cells, geometry)
     final, _ = _integrate(
         state, float(t_end), r_max / n_cells, areas, inverse_volumes, eos, np.asarray(params, dtype=float),
-        float(cfl), _limiter_code(limiter),
+        float(cfl), _limiter_code(limiter), True,
     )
     if not np.all(np.isfinite(final)) or not np.all(final[0] > 0.0):
         raise ValueError("the radial solution became non-finite or lost positivity")
@@ -538,11 +622,15 @@ def solve_radial_tait(
 ) -> RadialSolution:
     """Barotropic Tait flow p = rho0 c0^2/gamma ((rho/rho0)^gamma - 1) + p0 on [0, r_max].
 
-    rho_of_r and u_of_r give the initial density and radial velocity at the
-    cell centres. geometry: 0 planar (reflective wall at 0), 1 cylindrical,
-    2 spherical (symmetry at r = 0). Zero-gradient outer boundary.
+    rho_of_r and u_of_r give the initial density and radial velocity; they are
+    sampled at the cell centres, which gives exact cell averages for piecewise
+    constant data whose jumps sit on faces (r = k r_max / n_cells).
+    geometry: 0 planar (reflective wall at 0), 1 cylindrical, 2 spherical
+    (symmetry at r = 0). Zero-gradient outer boundary. limiter: "mc" or "minmod".
     """
-    _check_common(r_max, n_cells, t_end, geometry, cfl)
+    _check_common(r_max, n_cells, t_end, geometry, cfl, gamma)
+    if not (rho0 > 0.0 and c0 > 0.0):
+        raise ValueError(f"rho0 and c0 must be positive, got {rho0}, {c0}")
     r = _cell_centres(r_max, n_cells)
     rho = _sample_profile(rho_of_r, r, "density")
     if not np.all(rho > 0.0):
@@ -572,9 +660,11 @@ def solve_radial_stiffened(
     """Stiffened-gas flow p = (gamma - 1) rho e - gamma pc on [0, r_max] (mass, momentum, energy).
 
     Initial density, radial velocity and pressure are given as functions of r;
-    geometry and boundaries as in solve_radial_tait.
+    sampling, geometry, boundaries and limiter as in solve_radial_tait. For
+    strong shocks prefer limiter="minmod" where monotone profiles matter more
+    than sharpness (see the module docstring).
     """
-    _check_common(r_max, n_cells, t_end, geometry, cfl)
+    _check_common(r_max, n_cells, t_end, geometry, cfl, gamma)
     r = _cell_centres(r_max, n_cells)
     rho = _sample_profile(rho_of_r, r, "density")
     u = _sample_profile(u_of_r, r, "velocity")
@@ -583,7 +673,8 @@ def solve_radial_stiffened(
         raise ValueError("initial density and p + pc must be positive")
     energy = (p + gamma * pc) / (gamma - 1.0) + 0.5 * rho * u * u
     params = _stiffened_params(gamma, pc)
-    final = _run(np.stack([rho, rho * u, energy]), r_max, n_cells, t_end, geometry, _STIFFENED, params, cfl, limiter)
+    state = np.stack([rho, rho * u, energy])
+    final = _run(state, r_max, n_cells, t_end, geometry, _STIFFENED, params, cfl, limiter)
     density, velocity = final[0], final[1] / final[0]
     rho_e = final[2] - 0.5 * density * velocity**2
     pressure = (gamma - 1.0) * rho_e - gamma * pc
@@ -606,8 +697,10 @@ def blast_reference(
 ) -> RadialSolution:
     """The benchmark blast: Tait water at rest, density_inside for r <= radius.
 
-    The defaults are the paper's case; with 16000 cells the density differs
-    from the 8000-cell solution by ~1e-5 of the density jump in L1.
+    The defaults are the paper's case. With 16000 cells the density differs
+    from the 8000-cell solution by 6e-5 of the density jump in L1 over the disc
+    (the differences converge at first order, set by the shock), and the run
+    takes about a second. Use an even n_cells so that r = radius is a face.
     """
     def density(r: np.ndarray) -> np.ndarray:
         return np.where(r <= radius, density_inside, density_outside)
