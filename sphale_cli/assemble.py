@@ -11,13 +11,14 @@ import numpy as np
 
 from .case import CaseError
 from .case.schema import (BlastInitial, CartesianParticles, Case, DelaunayParticles, DiscDomain, RadialParticles,
-                          RandomParticles, RiemannInitial, TaitEOS, TammannEOS, UniformInitial)
+                          RandomParticles, RiemannInitial, TaitEOS, TammannEOS, TaylorGreenInitial, UniformInitial)
 from .layouts import Disc, Rectangle, cartesian, delaunay_barycentres, perturbed, radial
-from .numerics.eos import STIFFENED, TAIT
+from .numerics.eos import STIFFENED, TAIT, tait_density
 from .numerics.integrate import Domain, Integrator, Mood, ParticleState, Physics
 from .numerics.state import conservative_from_primitive, primitives
 from .problems.blast import blast_initial, uniform_initial
 from .problems.riemann import riemann_initial
+from .problems.taylor_green import taylor_green_initial
 
 
 @dataclass
@@ -100,7 +101,18 @@ def initial_fields(case: Case, x: np.ndarray):
         return blast_initial(x, init.centre, init.radius, _state(init.inside), _state(init.outside))
     if isinstance(init, UniformInitial):
         return uniform_initial(x, _state(init.state))
+    if isinstance(init, TaylorGreenInitial):
+        _, eos = eos_parameters(case.eos)
+        return taylor_green_initial(x, init.length, init.speed, case.eos.rho0, reynolds_number(case),
+                                    np.vectorize(lambda p: tait_density(p, eos)))
     raise TypeError(f"no builder for initial condition {init.kind!r}")
+
+
+def reynolds_number(case: Case) -> float:
+    """Re = rho0 U0 L / mu of a Taylor-Green case (inf when inviscid)."""
+    init = case.initial
+    mu = case.fluid.viscosity
+    return case.eos.rho0 * init.speed * init.length / mu if mu > 0.0 else np.inf
 
 
 def build_domain(case: Case, V: np.ndarray) -> Domain:

@@ -234,7 +234,15 @@ class UniformInitial(Section):
     state: FluidState
 
 
-Initial = Annotated[Union[RiemannInitial, BlastInitial, UniformInitial], Field(discriminator="kind")]
+class TaylorGreenInitial(Section):
+    """Taylor-Green vortices (paper eqs. 12-14) on [0, L]^2; density from the EOS of the analytic pressure."""
+    kind: Literal["taylor_green"]
+    length: PositiveFloat = Field(1.0, description="Period L [m].")
+    speed: PositiveFloat = Field(1.0, description="Velocity scale U0 [m/s].")
+
+
+Initial = Annotated[Union[RiemannInitial, BlastInitial, UniformInitial, TaylorGreenInitial],
+                    Field(discriminator="kind")]
 
 
 # --- [boundaries] ---------------------------------------------------------------------
@@ -345,7 +353,13 @@ class RadialFVReference(Section):
     cells: int = Field(8000, ge=100, description="Cells over the disc radius.")
 
 
-Reference = Annotated[Union[ExactRiemannReference, RadialFVReference, NoReference], Field(discriminator="kind")]
+class TaylorGreenReference(Section):
+    """Analytic decaying Taylor-Green flow (eqs. 12-16) with Re = rho0 U0 L / mu."""
+    kind: Literal["taylor_green"]
+
+
+Reference = Annotated[Union[ExactRiemannReference, RadialFVReference, TaylorGreenReference, NoReference],
+                      Field(discriminator="kind")]
 
 
 # --- the case -------------------------------------------------------------------------
@@ -386,6 +400,13 @@ class Case(Section):
                 raise ValueError("reference.kind = 'exact_riemann' needs a 1D case with initial.kind = 'riemann'")
             if self.fluid.viscosity > 0.0:
                 raise ValueError("reference.kind = 'exact_riemann' is for inviscid flow: fluid.viscosity must be 0")
+        if isinstance(self.initial, TaylorGreenInitial):
+            if dim != 2 or not isinstance(self.eos, TaitEOS):
+                raise ValueError("initial.kind = 'taylor_green' needs a 2D case with eos.kind = 'tait'")
+        if isinstance(self.reference, TaylorGreenReference):
+            if not isinstance(self.initial, TaylorGreenInitial) or self.fluid.viscosity <= 0.0:
+                raise ValueError("reference.kind = 'taylor_green' needs initial.kind = 'taylor_green' and "
+                                 "fluid.viscosity > 0")
         if isinstance(self.reference, RadialFVReference):
             if dim != 2 or not isinstance(self.initial, BlastInitial):
                 raise ValueError("reference.kind = 'radial_fv' needs a 2D case with initial.kind = 'blast'")

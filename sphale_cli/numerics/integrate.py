@@ -13,12 +13,14 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
-from .mls import build_operators, apply_operators
+from .eos import STIFFENED
+from .mls import apply_operators, build_operators
 from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, local_bounds, neighbourhood
 from .neighbours import find_neighbours
 from .pairs import pair_kernels
 from .rates import compute_rates
 from .state import primitives
+from .viscous import add_rows, viscous_rates
 
 # Shu-Osher form: y_{k+1} = a0 y_0 + a1 (y_k + dt L(y_k))
 SSPRK3 = ((0.0, 1.0), (0.75, 0.25), (1.0 / 3.0, 2.0 / 3.0))
@@ -187,6 +189,8 @@ class Integrator:
         self.fixed_geometry = (None if physics.lagrangian
                                else build_geometry(state.x, state.V, physics, domain, self.timer))
         n, nvar = state.VU.shape
+        self.viscous = physics.viscosity > 0.0
+        self._dVU_viscous = np.zeros((n, nvar)) if self.viscous else None
         self._dVU = np.zeros((n, nvar))
         self._dV = np.zeros(n)
         self._dx = np.zeros((n, physics.dim))
@@ -233,9 +237,16 @@ class Integrator:
         out = ParticleState(np.empty_like(yk.x), np.empty_like(yk.V), np.empty_like(yk.VU))
         everyone = np.arange(n)
 
+        if self.viscous:
+            with timer("viscous"):
+                viscous_rates(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, yk.V, prim, slopes[0],
+                              self.physics.viscosity, self.physics.eos_kind == STIFFENED, self._dVU_viscous)
+
         def evaluate(active, phase):
             with timer(phase):
                 compute_rates(active, ppd, geo.as_tuple(), fields, slopes, self.physics_tuple, rates)
+                if self.viscous:
+                    add_rows(active, self._dVU, self._dVU_viscous)
                 _combine(active, a0, a1, dt, y0.x, y0.V, y0.VU, yk.x, yk.V, yk.VU,
                          self._dx, self._dV, self._dVU, out.x, out.V, out.VU)
 
