@@ -166,7 +166,7 @@ def compare(run_dir: Path = typer.Argument(..., metavar="RUN_DIR", help="A run's
         _fail(str(error))
     if plot:
         from .plots import plot_comparison
-        report["plot"] = str(plot_comparison(loaded))
+        report["plot"] = str(plot_comparison(loaded, report))
     failures = check_thresholds(report, thresholds)
     report["thresholds"] = {"checked": [f"{v}.{n}<={x:g}" for v, n, x in thresholds], "failures": failures}
     write_summary(Path(run_dir) / "compare.json", report)
@@ -184,10 +184,12 @@ def _print_report(report: dict) -> None:
     table = Table(title=f"{report['case']} vs {report['reference']} at t = {report['time']:.6g} s "
                         f"({report['particles']} particles)")
     table.add_column("variable")
-    for column in ("L1", "L2", "Linf", "overshoot"):
+    columns = [c for c in ("L1", "L2", "Linf", "overshoot", "final")
+               if any(c in norms for norms in report["errors"].values())]
+    for column in columns:
         table.add_column(column, justify="right")
     for name, norms in report["errors"].items():
-        table.add_row(name, *(f"{norms[c]:.3e}" for c in ("L1", "L2", "Linf", "overshoot")))
+        table.add_row(name, *(f"{norms[c]:.3e}" if c in norms else "" for c in columns))
     console.print(table)
     for name, norms in report["errors"].items():
         if "radial_scatter" in norms:
@@ -195,6 +197,16 @@ def _print_report(report: dict) -> None:
             console.print(f"radial scatter of {name}: max {sc['max']:.3e}, rms {sc['rms']:.3e} of its range "
                           f"(bins of {sc['bin_width']:.3g} m)", highlight=False)
     console.print(f"norms: {report['normalisation']}", highlight=False)
+    series = report.get("time_series")
+    if series:
+        steps = Table(title="over time")
+        for column in ("t*", "r(t)", "r exact", "r error", "max |u| error", "p centre", "p centre exact"):
+            steps.add_column(column, justify="right")
+        for row in series:
+            steps.add_row(f"{row['t_star']:.3g}", f"{row['ke_ratio']:.5f}", f"{row['ke_ratio_exact']:.5f}",
+                          f"{row['ke_error']:+.3e}", f"{row['max_speed_error']:+.3e}",
+                          f"{row['centre_pressure']:.4g}", f"{row['centre_pressure_exact']:.4g}")
+        console.print(steps)
     cost = report["cost"]
     if cost.get("solve_seconds") is not None:
         pss = cost.get("particle_steps_per_second")

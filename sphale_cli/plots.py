@@ -71,13 +71,54 @@ def plot_blast(path: Path, radius: np.ndarray, positions: np.ndarray, density: n
     return path
 
 
-def plot_comparison(loaded) -> Path:
+def plot_taylor_green(path: Path, report: dict, title: str) -> Path:
+    """r(t) and peak speed against eqs. 15-16 (Fig. 11), centre pressure (Fig. 12), p on y = L/2 (Fig. 13)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    series = report["time_series"]
+    t = [s["t_star"] for s in series]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    ax = axes[0]
+    ax.plot(t, [s["ke_ratio_exact"] for s in series], "k-", label="r(t) exact")
+    ax.plot(t, [s["ke_ratio"] for s in series], "o", ms=4, label="r(t) sphale")
+    ax.plot(t, [s["max_speed_exact"] for s in series], "k--", label="max |u| exact")
+    ax.plot(t, [s["max_speed"] for s in series], "s", ms=4, mfc="none", label="max |u| sphale")
+    ax.set_xlabel("t*")
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    ax.plot(t, [s["centre_pressure_exact"] for s in series], "k-", label="exact")
+    ax.plot(t, [s["centre_pressure"] for s in series], "o-", ms=3, label="sphale")
+    ax.set_xlabel("t*")
+    ax.set_ylabel("p at the centre [Pa]")
+    ax.legend(fontsize=8)
+    ax = axes[2]
+    line = report["pressure_line_y_half"]
+    ax.plot(line["x"], line["pressure_exact"], "k-", label="exact")
+    ax.plot(line["x"], line["pressure"], "-", label="sphale")
+    ax.set_xlabel("x [m] (y = L/2)")
+    ax.set_ylabel("p [Pa]")
+    ax.legend(fontsize=8)
+    for a in axes:
+        a.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_comparison(loaded, report: dict | None = None) -> Path:
     """compare.png for a loaded run, in the form its reference calls for."""
     from .compare import blast_radius, reference_profiles
     case = loaded.case
     fields = loaded.fields
     title = f"{case.case.name}: t = {loaded.time:.3g} s, {fields['volume'].size} particles"
     path = loaded.directory / "compare.png"
+    if case.reference.kind == "taylor_green":
+        from .compare import compare_run
+        return plot_taylor_green(path, report or compare_run(loaded), title)
     if case.reference.kind == "radial_fv":
         radius = blast_radius(case, fields["position"])
         r_fine = np.linspace(0.0, float(radius.max()), 4001)

@@ -25,11 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .case import Case, case_from_toml
-from .case.schema import BlastInitial, ExactRiemannReference, RadialFVReference, RiemannInitial, TaitEOS
-from .io import RUN_H5, SUMMARY, read_run, read_summary
-from .reference.exact_riemann import RiemannState, StiffenedGasRiemann, TaitRiemann
-from .reference.radial_fv import solve_radial_stiffened, solve_radial_tait
+from ..case import Case, case_from_toml
+from ..case.schema import (BlastInitial, ExactRiemannReference, RadialFVReference, RiemannInitial, TaitEOS,
+                           TaylorGreenReference)
+from ..io import RUN_H5, SUMMARY, read_run, read_summary
+from ..reference.exact_riemann import RiemannState, StiffenedGasRiemann, TaitRiemann
+from ..reference.radial_fv import solve_radial_stiffened, solve_radial_tait
 
 NORMS = ("L1", "L2", "Linf")
 
@@ -46,6 +47,7 @@ class LoadedRun:
     step: int
     fields: dict[str, np.ndarray]
     summary: dict
+    snapshots: list = None  # every snapshot (io.Snapshot), oldest first
 
 
 def load_run(directory: str | Path) -> LoadedRun:
@@ -57,7 +59,7 @@ def load_run(directory: str | Path) -> LoadedRun:
     case = case_from_toml(run.case_toml, source=str(h5))
     final = run.final
     summary = read_summary(directory / SUMMARY) if (directory / SUMMARY).is_file() else {}
-    return LoadedRun(directory, case, final.time, final.step, final.fields, summary)
+    return LoadedRun(directory, case, final.time, final.step, final.fields, summary, run.snapshots)
 
 
 def exact_riemann_solution(case: Case):
@@ -155,6 +157,14 @@ def error_norms(numeric: np.ndarray, reference: np.ndarray, weights: np.ndarray,
 
 def compare_run(run: LoadedRun) -> dict:
     """The comparison report: per-variable norms, cost figures, and how the norms are normalised."""
+    if isinstance(run.case.reference, TaylorGreenReference):
+        from .taylor_green import compare_taylor_green
+        return _with_cost(run, compare_taylor_green(run))
+    return _with_cost(run, compare_profiles(run))
+
+
+def compare_profiles(run: LoadedRun) -> dict:
+    """1D Riemann problems and blasts: every particle against the reference along x or r."""
     case = run.case
     blast = isinstance(case.reference, RadialFVReference)
     if blast:
@@ -182,6 +192,13 @@ def compare_run(run: LoadedRun) -> dict:
             spacing = float(np.sqrt(run.fields["volume"].mean()))
             norms["radial_scatter"] = radial_scatter(x, numeric, spacing, value_range)
         errors[name] = norms
+    normalisation = ("volume-weighted over particles, divided by the reference's range (max - min)"
+                     + ("; particles compared at their radius, velocity = radial component" if blast else ""))
+    return {"errors": errors, "normalisation": normalisation}
+
+
+def _with_cost(run: LoadedRun, partial: dict) -> dict:
+    case = run.case
     summary = run.summary
     walls = summary.get("wall_seconds", {})
     order = run.fields.get("order")
@@ -192,9 +209,7 @@ def compare_run(run: LoadedRun) -> dict:
         "time": run.time,
         "step": run.step,
         "particles": int(run.fields["volume"].size),
-        "normalisation": ("volume-weighted over particles, divided by the reference's range (max - min)"
-                          + ("; particles compared at their radius, velocity = radial component" if blast else "")),
-        "errors": errors,
+        **partial,
         "cost": {
             "status": summary.get("status"),
             "wall_seconds": walls.get("total"),
@@ -217,14 +232,11 @@ def parse_thresholds(items: list[str]) -> list[tuple[str, str, float]]:
         key, value = item.split("=", 1)
         var, _, norm = key.partition(".")
         norm = norm or "L1"
-        match = {n.lower(): n for n in (*NORMS, "overshoot")}
-        if norm.lower() not in match:
-            raise CompareError(f"--max-error {item!r}: norm {norm!r} is not one of L1, L2, Linf, overshoot")
         try:
             limit = float(value)
         except ValueError:
             raise CompareError(f"--max-error {item!r}: {value!r} is not a number") from None
-        out.append((var, match[norm.lower()], limit))
+        out.append((var, norm, limit))
     return out
 
 
@@ -235,7 +247,11 @@ def check_thresholds(report: dict, thresholds: list[tuple[str, str, float]]) -> 
         if var not in report["errors"]:
             failures.append(f"{var}: not compared in this run (have {', '.join(report['errors'])})")
             continue
-        value = report["errors"][var][norm]
+        norms = {k.lower(): k for k, v in report["errors"][var].items() if isinstance(v, (int, float))}
+        if norm.lower() not in norms:
+            failures.append(f"{var}: no norm {norm!r} (have {', '.join(norms.values())})")
+            continue
+        value = abs(report["errors"][var][norms[norm.lower()]])
         if not value <= limit:
             failures.append(f"{var} {norm} = {value:.4e} exceeds {limit:.4e}")
     return failures
