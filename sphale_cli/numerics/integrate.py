@@ -137,14 +137,19 @@ def build_geometry(x: np.ndarray, V: np.ndarray, physics: Physics, domain: Domai
 
 
 @nb.njit(cache=True, parallel=True)
-def _combine(active, a0, a1, dt, x0, V0, VU0, xk, Vk, VUk, dx, dV, dVU, x_out, V_out, VU_out):
+def _combine(active, a0, a1, dt, moving, x0, V0, VU0, xk, Vk, VUk, dx, dV, dVU, x_out, V_out, VU_out):
     for m in nb.prange(active.size):
         i = active[m]
-        V_out[i] = a0 * V0[i] + a1 * (Vk[i] + dt * dV[i])
         for v in range(VU0.shape[1]):
             VU_out[i, v] = a0 * VU0[i, v] + a1 * (VUk[i, v] + dt * dVU[i, v])
-        for d in range(x0.shape[1]):
-            x_out[i, d] = a0 * x0[i, d] + a1 * (xk[i, d] + dt * dx[i, d])
+        if moving:
+            V_out[i] = a0 * V0[i] + a1 * (Vk[i] + dt * dV[i])
+            for d in range(x0.shape[1]):
+                x_out[i, d] = a0 * x0[i, d] + a1 * (xk[i, d] + dt * dx[i, d])
+        else:  # Eulerian: positions and volumes are exactly constant
+            V_out[i] = V0[i]
+            for d in range(x0.shape[1]):
+                x_out[i, d] = x0[i, d]
 
 
 @nb.njit(cache=True)
@@ -247,7 +252,7 @@ class Integrator:
                 compute_rates(active, ppd, geo.as_tuple(), fields, slopes, self.physics_tuple, rates)
                 if self.viscous:
                     add_rows(active, self._dVU, self._dVU_viscous)
-                _combine(active, a0, a1, dt, y0.x, y0.V, y0.VU, yk.x, yk.V, yk.VU,
+                _combine(active, a0, a1, dt, self.physics.lagrangian, y0.x, y0.V, y0.VU, yk.x, yk.V, yk.VU,
                          self._dx, self._dV, self._dVU, out.x, out.V, out.VU)
 
         evaluate(everyone, "fluxes")

@@ -95,11 +95,10 @@ def detect(candidates, ppd, lowest, VU, V, x, lower, upper, delta_abs, delta_rel
             for v in range(nvar):
                 value = VU[i, v] / V[i]
                 delta = max(delta_abs[v], delta_rel * (upper[i, v] - lower[i, v]))
-                if value < lower[i, v] - delta or value > upper[i, v] + delta:
+                # written so that NaN fails it too
+                if not (lower[i, v] - delta <= value <= upper[i, v] + delta):
                     flag[a] = True
                     break
-            if not np.isfinite(VU[i, 0] / V[i]):
-                flag[a] = True
     return candidates[flag]
 
 
