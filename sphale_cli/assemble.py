@@ -14,6 +14,7 @@ from .case.schema import (BlastInitial, CartesianParticles, Case, DelaunayPartic
                           RandomParticles, RiemannInitial, TaitEOS, TammannEOS, TaylorGreenInitial, UniformInitial)
 from .layouts import Disc, Rectangle, cartesian, delaunay_barycentres, perturbed, radial
 from .numerics.eos import STIFFENED, TAIT, tait_density
+from .numerics.ghosts import Wall
 from .numerics.integrate import Domain, Integrator, Mood, ParticleState, Physics
 from .numerics.state import conservative_from_primitive, primitives
 from .problems.blast import blast_initial, uniform_initial
@@ -108,6 +109,21 @@ def initial_fields(case: Case, x: np.ndarray):
     raise TypeError(f"no builder for initial condition {init.kind!r}")
 
 
+_SIDES = {"left": (0, 0, 1.0), "right": (0, 1, -1.0), "bottom": (1, 0, 1.0), "top": (1, 1, -1.0)}
+
+
+def build_walls(case: Case) -> tuple[Wall, ...]:
+    """One Wall per wall side of the particle box; empty when the scene has none (no ghost machinery)."""
+    box = case.particles.bounding_box()
+    dim = case.case.dimension
+    walls = []
+    for name, side in case.boundaries.walls().items():
+        axis, end, inward = _SIDES[name]
+        velocity = np.asarray(side.velocity if side.velocity is not None else [0.0] * dim, dtype=float)
+        walls.append(Wall(axis=axis, position=float(box[axis][end]), inward=inward, velocity=velocity))
+    return tuple(walls)
+
+
 def reynolds_number(case: Case) -> float:
     """Re = rho0 U0 L / mu of a Taylor-Green case (inf when inviscid)."""
     init = case.initial
@@ -164,5 +180,5 @@ def assemble(case: Case) -> Simulation:
                 delta_rel=case.mood.nad_relative)
     domain = build_domain(case, V)
     state = ParticleState(x=x, V=V, VU=U * V[:, None])
-    integrator = Integrator(physics, mood, domain, state)
+    integrator = Integrator(physics, mood, domain, state, build_walls(case))
     return Simulation(case, physics, mood, domain, integrator, state)

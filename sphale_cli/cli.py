@@ -69,7 +69,8 @@ def _describe(case, n_particles: int) -> Table:
         left_out.append("viscous fluxes (viscosity = 0)")
     if case.frame.kind == "eulerian":
         left_out.append("neighbour/MLS rebuilds (Eulerian: built once)")
-    left_out.append("ghost particles (no walls)")
+    if not case.boundaries.walls():
+        left_out.append("ghost particles (no walls)")
     table.add_row("left out", "; ".join(left_out))
     return table
 

@@ -123,6 +123,8 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
                   "steps_with_fallback": 0}
     status, exit_code, message = "completed", EXIT_OK, f"reached t = {end:g}"
     solve_seconds = 0.0
+    steady_tolerance = case.time.steady_tolerance
+    window_state, window_start = state, 0.0
     start_wall = time.perf_counter()
     try:
         while not _time_equal(t, end, end) and t < end:
@@ -148,14 +150,25 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
             state, order = new_state, report.order
             t += dt
             step += 1
+            change = None
+            if steady_tolerance and t - window_start >= case.time.steady_window * (1.0 - 1e-9):
+                change = _velocity_change_rate(window_state, state, t - window_start)
+                window_state, window_start = state, t
             mood_stats["fallback_particle_steps"] += report.fallbacks
             mood_stats["max_fallbacks_in_a_step"] = max(mood_stats["max_fallbacks_in_a_step"], report.fallbacks)
             mood_stats["iterations"] += report.mood_iterations
             mood_stats["steps_with_fallback"] += report.fallbacks > 0
             wall = time.perf_counter() - start_wall
             if step % case.output.log_every == 0:
+                extra = {"velocity_change_rate": change} if change is not None else {}
                 log.record(step=step, time=t, dt=dt, fallbacks=report.fallbacks,
-                           mood_iterations=report.mood_iterations, wall=wall)
+                           mood_iterations=report.mood_iterations, wall=wall, **extra)
+            if change is not None and change < steady_tolerance:
+                status, message = "steady", (f"steady state at t = {t:.6g} (step {step}): velocity change rate "
+                                             f"{change:.3g} /s < time.steady_tolerance = {steady_tolerance:g}")
+                log.record(step=step, time=t, event="steady", velocity_change_rate=change)
+                reporter.progress(Progress(step, t, end, dt, report.fallbacks, wall))
+                break
             if _time_equal(t, next_output, end) or t >= next_output:
                 t = next_output if _time_equal(t, next_output, end) else t
                 if not _time_equal(t, end, end):
@@ -204,6 +217,17 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
     write_summary(run_dir / SUMMARY, summary)
     reporter.finish(summary)
     return RunResult(status, exit_code, message, run_dir, summary)
+
+
+def _velocity_change_rate(old: ParticleState, new: ParticleState, dt: float) -> float:
+    """||u_new - u_old|| / (||u_old|| dt), volume-weighted; inf while the fluid is at rest."""
+    d = old.x.shape[1]
+    u_old = old.VU[:, 1:1 + d] / old.VU[:, :1]
+    u_new = new.VU[:, 1:1 + d] / new.VU[:, :1]
+    norm = float(np.sqrt(np.sum(new.V[:, None] * u_old ** 2)))
+    if norm == 0.0:
+        return float("inf")
+    return float(np.sqrt(np.sum(new.V[:, None] * (u_new - u_old) ** 2))) / (norm * dt)
 
 
 def _bytes_per_particle(state: ParticleState) -> int:

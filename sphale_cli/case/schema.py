@@ -256,7 +256,14 @@ class PeriodicSide(Section):
     kind: Literal["periodic"]
 
 
-SideCondition = Annotated[Union[FreeSide, PeriodicSide], Field(discriminator="kind")]
+class WallSide(Section):
+    """No-slip solid wall on the box edge, by mirror ghost particles (u_G = 2 u_W - u_F, eq. 19)."""
+    kind: Literal["wall"]
+    velocity: list[FiniteFloat] | None = Field(None, description="Wall velocity [m/s], D components "
+                                               "(tangential; omitted = at rest).")
+
+
+SideCondition = Annotated[Union[FreeSide, PeriodicSide, WallSide], Field(discriminator="kind")]
 _FREE = FreeSide(kind="free")
 
 
@@ -268,6 +275,10 @@ class Boundaries(Section):
 
     def periodic_axes(self) -> list[bool]:
         return [self.left.kind == "periodic", self.bottom.kind == "periodic"]
+
+    def walls(self) -> dict[str, "WallSide"]:
+        return {name: side for name in ("left", "right", "bottom", "top")
+                if (side := getattr(self, name)).kind == "wall"}
 
 
 # --- [scheme] -------------------------------------------------------------------------
@@ -319,6 +330,13 @@ class Time(Section):
     viscous_cfl: float = Field(0.125, description="Viscous limit dt <= viscous_cfl h^2 rho / mu, in (0, 1].")
     integrator: Literal["ssprk3"] = Field("ssprk3", description="Shu-Osher third-order SSP Runge-Kutta.")
     max_steps: int = Field(1_000_000, gt=0, description="Stop with an error after this many steps.")
+    steady_tolerance: PositiveFloat | None = Field(
+        None, description="Stop early, as a success, when the relative change of the velocity field per unit "
+                          "time over the last steady_window, ||u(t) - u(t - T)|| / (||u(t)|| T), falls below this "
+                          "[1/s]; omitted = run to the end time.")
+    steady_window: PositiveFloat = Field(
+        1.0, description="T [s] of steady_tolerance: long against acoustic periods (L/c), which a weakly "
+                         "compressible flow keeps ringing with, short against the flow's own time scale.")
 
     @field_validator("cfl", "viscous_cfl")
     @classmethod
@@ -358,8 +376,23 @@ class TaylorGreenReference(Section):
     kind: Literal["taylor_green"]
 
 
-Reference = Annotated[Union[ExactRiemannReference, RadialFVReference, TaylorGreenReference, NoReference],
-                      Field(discriminator="kind")]
+class CouetteReference(Section):
+    """Transient plane Couette flow (eq. 17) between walls at the box's bottom and top; the top moves."""
+    kind: Literal["couette"]
+
+
+class PoiseuilleReference(Section):
+    """Transient plane Poiseuille flow (eq. 18, physical sign) driven by fluid.body_force[0]."""
+    kind: Literal["poiseuille"]
+
+
+class CavityReference(Section):
+    """Lid-driven cavity centrelines of Ghia, Ghia & Shin (1982), Re = 100, 400 or 1000."""
+    kind: Literal["ghia1982"]
+
+
+Reference = Annotated[Union[ExactRiemannReference, RadialFVReference, TaylorGreenReference, CouetteReference,
+                            PoiseuilleReference, CavityReference, NoReference], Field(discriminator="kind")]
 
 
 # --- the case -------------------------------------------------------------------------
@@ -423,9 +456,12 @@ class Case(Section):
                                  "a periodic side needs a periodic opposite side")
         if dim == 1 and (b.bottom.kind != "free" or b.top.kind != "free"):
             raise ValueError("boundaries.bottom and boundaries.top are for 2D cases only")
-        if any(b.periodic_axes()) and not isinstance(self.particles, CartesianParticles):
-            raise ValueError(f"periodic boundaries need particles.layout = 'cartesian' (a box), "
+        if (any(b.periodic_axes()) or b.walls()) and not isinstance(self.particles, CartesianParticles):
+            raise ValueError(f"periodic and wall boundaries need particles.layout = 'cartesian' (a box), "
                              f"not {self.particles.layout!r}")
+        for name, wall in b.walls().items():
+            if wall.velocity is not None and len(wall.velocity) != dim:
+                raise ValueError(f"boundaries.{name}.velocity = {wall.velocity} must have {dim} components")
 
     def _check_states(self, states: dict, dim: int) -> None:
         for name, state in states.items():

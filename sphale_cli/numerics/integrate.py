@@ -14,6 +14,7 @@ import numba as nb
 import numpy as np
 
 from .eos import STIFFENED
+from .ghosts import Ghosts, Wall, extend_fields, extend_slopes, make_ghosts
 from .mls import apply_operators, build_operators
 from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, local_bounds, neighbourhood
 from .neighbours import find_neighbours
@@ -96,6 +97,7 @@ class Geometry:
     hess_w: np.ndarray
     mls_ok: np.ndarray
     h: np.ndarray
+    ghosts: Ghosts | None = None
 
     def as_tuple(self):
         return (self.start, self.index, self.disp, self.dist, self.kern, self.gradw, self.self_kern)
@@ -124,16 +126,22 @@ class PhaseTimer:
 
 
 def build_geometry(x: np.ndarray, V: np.ndarray, physics: Physics, domain: Domain,
-                   timer: PhaseTimer | None = None) -> Geometry:
-    """Everything that depends on positions and volumes only."""
+                   timer: PhaseTimer | None = None, walls: tuple[Wall, ...] = ()) -> Geometry:
+    """Everything that depends on positions and volumes only; wall ghosts are appended after the fluid."""
     timer = timer or PhaseTimer()
+    n = x.shape[0]
     h = smoothing_length(V, physics.beta, physics.dim)
+    ghosts = None
     with timer("neighbours"):
-        start, index, disp = find_neighbours(x, h, x.shape[0], domain.lower, domain.period)
+        if walls:
+            ghosts = make_ghosts(x, list(walls), 2.0 * float(h.max()))
+            x = np.concatenate([x, ghosts.position])
+            h = np.concatenate([h, h[ghosts.source]])
+        start, index, disp = find_neighbours(x, h, n, domain.lower, domain.period)
         dist, kern, gradw, self_kern = pair_kernels(start, index, disp, h)
     with timer("mls_operators"):
         grad_w, hess_w, ok = build_operators(start, disp, kern, self_kern, h)
-    return Geometry(start, index, disp, dist, kern, gradw, self_kern, grad_w, hess_w, ok, h)
+    return Geometry(start, index, disp, dist, kern, gradw, self_kern, grad_w, hess_w, ok, h, ghosts)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -179,8 +187,10 @@ def _stable_dt(h, c, prim, dim, lagrangian, viscosity, cfl, viscous_cfl):
 class Integrator:
     """Advances a ParticleState by one SSP-RK3 step; the Eulerian frame builds its geometry once."""
 
-    def __init__(self, physics: Physics, mood: Mood, domain: Domain, state: ParticleState):
+    def __init__(self, physics: Physics, mood: Mood, domain: Domain, state: ParticleState,
+                 walls: tuple[Wall, ...] = ()):
         self.physics = physics
+        self.walls = tuple(walls)
         self.mood = mood
         self.domain = domain
         self.top_order = mood.cascade[0]
@@ -192,7 +202,7 @@ class Integrator:
         self.physics_tuple = (physics.eos_kind, physics.eos, physics.lagrangian, physics.body_force)
         self.timer = PhaseTimer()
         self.fixed_geometry = (None if physics.lagrangian
-                               else build_geometry(state.x, state.V, physics, domain, self.timer))
+                               else build_geometry(state.x, state.V, physics, domain, self.timer, self.walls))
         n, nvar = state.VU.shape
         self.viscous = physics.viscosity > 0.0
         self._dVU_viscous = np.zeros((n, nvar)) if self.viscous else None
@@ -203,7 +213,7 @@ class Integrator:
     def geometry(self, state: ParticleState) -> Geometry:
         if self.fixed_geometry is not None:
             return self.fixed_geometry
-        return build_geometry(state.x, state.V, self.physics, self.domain, self.timer)
+        return build_geometry(state.x, state.V, self.physics, self.domain, self.timer, self.walls)
 
     def stable_dt(self, state: ParticleState, cfl: float, viscous_cfl: float) -> float:
         prim, _, c = primitives(state.U, self.physics.eos_kind, self.physics.eos)
@@ -233,18 +243,28 @@ class Integrator:
         geo = self.geometry(yk)
         n = yk.V.size
         Uk = yk.U
+        ghosts = geo.ghosts
         with timer("mls_derivatives"):
             prim, p, c = primitives(Uk, self.physics.eos_kind, self.physics.eos)
+            V_all = yk.V
+            if ghosts is not None:
+                prim, U_all, V_all, p, c = extend_fields(ghosts, prim, Uk, yk.V, p, c,
+                                                         self.physics.eos_kind == STIFFENED)
             slopes = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, self.with_hessian)
+            if ghosts is not None:
+                slopes = extend_slopes(ghosts, *slopes)
         ppd = np.where(geo.mls_ok, self.top_order, self.lowest_order).astype(np.int8)
-        fields = (prim, Uk, yk.V, p, c)
+        if ghosts is not None:
+            ppd = np.concatenate([ppd, ppd[ghosts.source]])
+        U_read = Uk if ghosts is None else U_all
+        fields = (prim, U_read, V_all, p, c)
         rates = (self._dVU, self._dV, self._dx)
         out = ParticleState(np.empty_like(yk.x), np.empty_like(yk.V), np.empty_like(yk.VU))
         everyone = np.arange(n)
 
         if self.viscous:
             with timer("viscous"):
-                viscous_rates(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, yk.V, prim, slopes[0],
+                viscous_rates(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, V_all, prim, slopes[0],
                               self.physics.viscosity, self.physics.eos_kind == STIFFENED, self._dVU_viscous)
 
         def evaluate(active, phase):
@@ -260,7 +280,7 @@ class Integrator:
         mood = self.mood
         if mood.enabled and self.top_order > self.lowest_order:
             with timer("mood_detect"):
-                lower, upper = local_bounds(geo.start, geo.index, Uk)
+                lower, upper = local_bounds(geo.start, geo.index, U_read)
             check = everyone
             while True:
                 with timer("mood_detect"):
@@ -271,10 +291,12 @@ class Integrator:
                     break
                 with timer("mood_detect"):
                     _lower_orders(flagged, ppd, self.next_order)
+                    if ghosts is not None:
+                        ppd[n:] = ppd[ghosts.source]
                     check = neighbourhood(flagged, geo.start, geo.index, n)
                 evaluate(check, "mood_recompute")
                 extra += 1
-        return out, ppd, extra
+        return out, ppd[:n], extra
 
     def _wrap_periodic(self, x: np.ndarray) -> None:
         for d, period in enumerate(self.domain.period[: x.shape[1]]):

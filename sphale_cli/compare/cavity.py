@@ -1,0 +1,218 @@
+"""Lid-driven cavity: centreline velocities against Ghia, Ghia & Shin (1982) (paper Figs. 22-23).
+
+The cavity is the particle box [x0, x1] x [y0, y1] (the unit square in the paper), lid
+y = y1 moving at U = boundaries.top.velocity[0]; Re = U (y1 - y0)/nu, nu = mu/rho0.
+Ghia's points (in units of the side) are mapped into the box; the particle velocity is
+interpolated there by moving least squares: a quadratic in (r - r_p)/h fitted with
+cubic-spline weights of support 2h = 2.6 dy (dy = sqrt(mean particle volume)), scipy
+cKDTree neighbours, the support widened by 1.5x (up to 4 times) where fewer than 6
+particles, or a rank-deficient set, fall in it. The fit reproduces quadratic fields
+exactly, also one-sided next to a wall. Points on a wall (Ghia's first and last point of
+each line) take the wall value: u = U on the lid, 0 on the other walls, v = 0.
+
+Errors are in units of U, over all 17 points of each line (the two wall points contribute
+zero error): rms = sqrt(mean((phi/U - phi_Ghia)^2)), max = max |phi/U - phi_Ghia|.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..reference.ghia import available_reynolds, ghia_centrelines
+
+SUPPORT = 2.6     # MLS support radius 2h in particle spacings
+_WALL_TOL = 1e-9  # a point this close to a wall (relative to the side) is on it
+
+
+def _error(message: str) -> Exception:
+    from . import CompareError  # lazily: this module may be imported while the package initialises
+    return CompareError(message)
+
+
+def _spline_weight(q: np.ndarray) -> np.ndarray:
+    """Cubic spline (M4) shape, support q < 2, unnormalised."""
+    w = np.where(q < 1.0, 1.0 - 1.5 * q ** 2 + 0.75 * q ** 3, 0.25 * np.clip(2.0 - q, 0.0, None) ** 3)
+    return np.where(q < 2.0, w, 0.0)
+
+
+def _quadratic_basis(s: np.ndarray) -> np.ndarray:
+    sx, sy = s[:, 0], s[:, 1]
+    return np.column_stack([np.ones_like(sx), sx, sy, sx * sx, sx * sy, sy * sy])
+
+
+def mls_interpolate(points: np.ndarray, positions: np.ndarray, values: np.ndarray, h: float,
+                    tree: cKDTree | None = None, widen: int = 4) -> np.ndarray:
+    """Quadratic moving-least-squares values at points (2D); values (N,) or (N, k). NaN where no fit."""
+    points = np.atleast_2d(np.asarray(points, float))
+    positions = np.asarray(positions, float)
+    values = np.asarray(values, float)
+    flat = values.ndim == 1
+    vals = values[:, None] if flat else values
+    tree = cKDTree(positions) if tree is None else tree
+    out = np.full((points.shape[0], vals.shape[1]), np.nan)
+    for m, p in enumerate(points):
+        radius = h
+        for _ in range(widen + 1):
+            neighbours = tree.query_ball_point(p, 2.0 * radius)
+            if len(neighbours) >= 6:
+                s = (positions[neighbours] - p) / radius
+                w = _spline_weight(np.linalg.norm(s, axis=1))
+                keep = w > 0.0
+                if np.count_nonzero(keep) >= 6:
+                    root = np.sqrt(w[keep])[:, None]
+                    a = root * _quadratic_basis(s[keep])
+                    coef, _, rank, _ = np.linalg.lstsq(a, root * vals[neighbours][keep], rcond=None)
+                    if rank == 6:
+                        out[m] = coef[0]
+                        break
+            radius *= 1.5
+    return out[:, 0] if flat else out
+
+
+def _lid_speed(case) -> float:
+    try:
+        return float(case.boundaries.top.velocity[0])
+    except (AttributeError, TypeError, IndexError):
+        raise _error("cavity: the case has no boundaries.top.velocity (the lid)") from None
+
+
+def cavity_reynolds(case) -> float:
+    """U L / nu from the case (L = the box height, nu = viscosity/rho0)."""
+    (_, _), (y0, y1) = case.particles.bounds
+    mu, rho0 = float(case.fluid.viscosity), float(case.eos.rho0)
+    if not mu > 0.0:
+        raise _error("cavity: fluid.viscosity must be positive to define Re")
+    return abs(_lid_speed(case)) * (float(y1) - float(y0)) * rho0 / mu
+
+
+def _table_reynolds(re: float) -> int:
+    for candidate in available_reynolds():
+        if abs(re - candidate) <= 0.01 * candidate:
+            return candidate
+    raise _error(f"cavity: Re = {re:.6g} has no Ghia et al. (1982) table; available: "
+                 f"{', '.join(str(r) for r in available_reynolds())}")
+
+
+def _case_reynolds_or_none(case) -> float | None:
+    try:
+        return float(cavity_reynolds(case))
+    except (ValueError, AttributeError, TypeError):
+        return None
+
+
+def _line_errors(numeric: np.ndarray, reference: np.ndarray) -> dict:
+    err = numeric - reference
+    return {"rms": float(np.sqrt(np.mean(err * err))), "max": float(np.max(np.abs(err)))}
+
+
+def compare_cavity(run, reynolds: int | None = None, *, reference: dict | None = None) -> dict:
+    """Centreline report of a cavity run (see the module docstring); JSON-serialisable.
+
+    reynolds: which Ghia table (100, 400, 1000); default from the case. reference: a dict shaped like
+    ghia_centrelines() (y, u, x, v in units of the side and of U) to compare against instead.
+    """
+    case = run.case
+    (x0, x1), (y0, y1) = [[float(a), float(b)] for a, b in case.particles.bounds]
+    lid = _lid_speed(case)
+    if lid == 0.0:
+        raise _error("cavity: the lid speed is zero, nothing to normalise by")
+    if reynolds is None:
+        reynolds = _table_reynolds(cavity_reynolds(case))
+    ref = ghia_centrelines(int(reynolds)) if reference is None else \
+        {k: np.asarray(reference[k], float) for k in ("y", "u", "x", "v")}
+    f = run.fields
+    positions, velocity = f["position"], f["velocity"]
+    dy = float(np.sqrt(np.mean(f["volume"]))) if "volume" in f else \
+        float(np.sqrt((x1 - x0) * (y1 - y0) / positions.shape[0]))
+    h = 0.5 * SUPPORT * dy
+    tree = cKDTree(positions)
+
+    # u on x = mid against Ghia's y; v on y = mid against Ghia's x
+    x_mid, y_mid = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    y_pts = y0 + ref["y"] * (y1 - y0)
+    x_pts = x0 + ref["x"] * (x1 - x0)
+    u_line = mls_interpolate(np.column_stack([np.full_like(y_pts, x_mid), y_pts]), positions, velocity[:, 0], h,
+                             tree) / lid
+    v_line = mls_interpolate(np.column_stack([x_pts, np.full_like(x_pts, y_mid)]), positions, velocity[:, 1], h,
+                             tree) / lid
+    tol_y, tol_x = _WALL_TOL * (y1 - y0), _WALL_TOL * (x1 - x0)
+    u_line = np.where(np.abs(y_pts - y1) <= tol_y, 1.0, np.where(np.abs(y_pts - y0) <= tol_y, 0.0, u_line))
+    v_line = np.where((np.abs(x_pts - x0) <= tol_x) | (np.abs(x_pts - x1) <= tol_x), 0.0, v_line)
+    if np.any(np.isnan(u_line)) or np.any(np.isnan(v_line)):
+        raise _error("cavity: the MLS fit failed at some centreline points (too few particles around them)")
+    return {
+        "reynolds": int(reynolds),
+        "reynolds_case": _case_reynolds_or_none(case),
+        "lid_speed": lid,
+        "bounds": [[x0, x1], [y0, y1]],
+        "errors": {"u_centreline": _line_errors(u_line, ref["u"]), "v_centreline": _line_errors(v_line, ref["v"])},
+        "centrelines": {"y": ref["y"].tolist(), "u": u_line.tolist(), "u_ghia": ref["u"].tolist(),
+                        "x": ref["x"].tolist(), "v": v_line.tolist(), "v_ghia": ref["v"].tolist()},
+        "normalisation": "velocities over the lid speed, coordinates over the side; rms and max over Ghia's 17 "
+                         "points per centreline (wall points take the wall value); particle velocity at the points "
+                         f"by quadratic MLS, support {SUPPORT} particle spacings",
+    }
+
+
+def _grid_velocity(fields: dict, bounds, n: int = 101):
+    from scipy.interpolate import griddata
+    (x0, x1), (y0, y1) = bounds
+    gx, gy = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
+    pts = fields["position"]
+    out = []
+    for comp in (0, 1):
+        vals = fields["velocity"][:, comp]
+        g = griddata(pts, vals, (gx, gy), method="linear")
+        gaps = np.isnan(g)
+        if np.any(gaps):  # the strip between the outer particles and the walls
+            g[gaps] = griddata(pts, vals, (gx[gaps], gy[gaps]), method="nearest")
+        out.append(g)
+    return gx, gy, out[0], out[1]
+
+
+def plot_cavity(path, report: dict, fields: dict, title: str):
+    """Three panels: u on x = 0.5 vs y and v on y = 0.5 vs x against Ghia (markers) (Fig. 22), and the
+    speed |u|/U with streamlines (Fig. 23) from the particle velocity interpolated onto a regular grid."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from pathlib import Path
+
+    c = report["centrelines"]
+    err = report["errors"]
+    lid = report["lid_speed"]
+    bounds = report["bounds"]
+    fig, axes = plt.subplots(1, 3, figsize=(15.0, 4.8))
+    ax = axes[0]
+    ax.plot(c["u"], c["y"], "-", color="tab:blue", label="SPH-ALE-MOOD")
+    ax.plot(c["u_ghia"], c["y"], "ks", mfc="none", ms=5, label="Ghia et al. (1982)")
+    ax.set_xlabel("u / U on x = 0.5")
+    ax.set_ylabel("y / L")
+    ax.set_title(f"rms {err['u_centreline']['rms']:.3e}, max {err['u_centreline']['max']:.3e}", fontsize=9)
+    ax = axes[1]
+    ax.plot(c["x"], c["v"], "-", color="tab:blue", label="SPH-ALE-MOOD")
+    ax.plot(c["x"], c["v_ghia"], "ks", mfc="none", ms=5, label="Ghia et al. (1982)")
+    ax.set_xlabel("x / L")
+    ax.set_ylabel("v / U on y = 0.5")
+    ax.set_title(f"rms {err['v_centreline']['rms']:.3e}, max {err['v_centreline']['max']:.3e}", fontsize=9)
+    for ax in axes[:2]:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    ax = axes[2]
+    gx, gy, gu, gv = _grid_velocity(fields, bounds)
+    speed = np.hypot(gu, gv) / abs(lid)
+    mesh = ax.pcolormesh(gx, gy, speed, shading="auto", cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label="|u| / U")
+    ax.streamplot(gx[0], gy[:, 0], gu, gv, density=1.4, color="w", linewidth=0.6, arrowsize=0.6)
+    ax.set_aspect("equal")
+    ax.set_xlim(*bounds[0])
+    ax.set_ylim(*bounds[1])
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_title("speed and streamlines", fontsize=9)
+    fig.suptitle(f"{title} (Re = {report['reynolds']})")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
