@@ -288,11 +288,17 @@ class Scheme(Section):
     flux: Literal["rusanov"] = Field("rusanov", description="Riemann solver at the midpoints (Rusanov in the moving frame).")
     order: Literal[1, 2, 3] = Field(3, description="Highest reconstruction order: 1 = first-order "
                                     "(parachute), 2 = linear, 3 = quadratic Taylor from the MLS Hessian.")
+    mls_support: float = Field(
+        4.0, gt=2.0, description="Support radius of the MLS weight (a cubic spline) in particle spacings "
+        "V^(1/D); 4 = 2 beta at beta = 2, i.e. the SPH kernel itself. Narrower weights fit more locally.")
     cascade: list[Literal[1, 2, 3]] | None = Field(
         None, min_length=1, description="MOOD order cascade, highest first, ending at 1 (default [order, 1] as in the paper).")
 
     @model_validator(mode="after")
     def _check_cascade(self):
+        if self.mls_support > 2.0 * self.beta:
+            raise ValueError(f"mls_support = {self.mls_support} is not allowed: it cannot exceed the kernel "
+                             f"support 2 beta = {2.0 * self.beta} (the neighbour lists end there)")
         if self.cascade is not None:
             c = self.cascade
             if c[0] != self.order or c[-1] != 1 or any(a <= b for a, b in zip(c, c[1:])):

@@ -21,6 +21,7 @@ from scipy.spatial import cKDTree
 from ..reference.ghia import available_reynolds, ghia_centrelines
 
 SUPPORT = 2.6     # MLS support radius 2h in particle spacings
+DENSE_POINTS = 101  # points per centreline in "centrelines_dense" (for the plot)
 _WALL_TOL = 1e-9  # a point this close to a wall (relative to the side) is on it
 
 
@@ -140,6 +141,14 @@ def compare_cavity(run, reynolds: int | None = None, *, reference: dict | None =
     v_line = np.where((np.abs(x_pts - x0) <= tol_x) | (np.abs(x_pts - x1) <= tol_x), 0.0, v_line)
     if np.any(np.isnan(u_line)) or np.any(np.isnan(v_line)):
         raise _error("cavity: the MLS fit failed at some centreline points (too few particles around them)")
+    # the same lines, densely, for plotting (end points = wall values)
+    s = np.linspace(0.0, 1.0, DENSE_POINTS)
+    ys, xs = y0 + s * (y1 - y0), x0 + s * (x1 - x0)
+    u_dense = mls_interpolate(np.column_stack([np.full_like(ys, x_mid), ys]), positions, velocity[:, 0], h,
+                              tree) / lid
+    v_dense = mls_interpolate(np.column_stack([xs, np.full_like(xs, y_mid)]), positions, velocity[:, 1], h,
+                              tree) / lid
+    u_dense[0], u_dense[-1], v_dense[0], v_dense[-1] = 0.0, 1.0, 0.0, 0.0
     return {
         "reynolds": int(reynolds),
         "reynolds_case": _case_reynolds_or_none(case),
@@ -148,6 +157,7 @@ def compare_cavity(run, reynolds: int | None = None, *, reference: dict | None =
         "errors": {"u_centreline": _line_errors(u_line, ref["u"]), "v_centreline": _line_errors(v_line, ref["v"])},
         "centrelines": {"y": ref["y"].tolist(), "u": u_line.tolist(), "u_ghia": ref["u"].tolist(),
                         "x": ref["x"].tolist(), "v": v_line.tolist(), "v_ghia": ref["v"].tolist()},
+        "centrelines_dense": {"s": s.tolist(), "u": u_dense.tolist(), "v": v_dense.tolist()},
         "normalisation": "velocities over the lid speed, coordinates over the side; rms and max over Ghia's 17 "
                          "points per centreline (wall points take the wall value); particle velocity at the points "
                          f"by quadratic MLS, support {SUPPORT} particle spacings",
@@ -155,19 +165,24 @@ def compare_cavity(run, reynolds: int | None = None, *, reference: dict | None =
 
 
 def _grid_velocity(fields: dict, bounds, n: int = 101):
-    from scipy.interpolate import griddata
+    """Particle velocity on an n x n grid over the box: linear on the particles' Delaunay triangles
+    (scipy.interpolate, the griddata 'linear' method), nearest particle in the strip outside them."""
+    from scipy.interpolate import LinearNDInterpolator
     (x0, x1), (y0, y1) = bounds
     gx, gy = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
-    pts = fields["position"]
-    out = []
-    for comp in (0, 1):
-        vals = fields["velocity"][:, comp]
-        g = griddata(pts, vals, (gx, gy), method="linear")
-        gaps = np.isnan(g)
-        if np.any(gaps):  # the strip between the outer particles and the walls
-            g[gaps] = griddata(pts, vals, (gx[gaps], gy[gaps]), method="nearest")
-        out.append(g)
-    return gx, gy, out[0], out[1]
+    pts = np.asarray(fields["position"], float)
+    vel = np.asarray(fields["velocity"], float)[:, :2]
+    grid = np.full(gx.shape + (2,), np.nan)
+    # only points within the particles' bounding box: qhull's point location can fall back to a brute-force
+    # search (minutes on a 100 x 100 lattice) when it alternates between points inside and outside the hull
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    inside = (gx >= lo[0]) & (gx <= hi[0]) & (gy >= lo[1]) & (gy <= hi[1])
+    grid[inside] = LinearNDInterpolator(pts, vel)(gx[inside], gy[inside])
+    gaps = np.isnan(grid[..., 0])
+    if np.any(gaps):  # the strip between the outer particles and the walls
+        _, nearest = cKDTree(pts).query(np.column_stack([gx[gaps], gy[gaps]]))
+        grid[gaps] = vel[nearest]
+    return gx, gy, grid[..., 0], grid[..., 1]
 
 
 def plot_cavity(path, report: dict, fields: dict, title: str):
@@ -184,13 +199,18 @@ def plot_cavity(path, report: dict, fields: dict, title: str):
     bounds = report["bounds"]
     fig, axes = plt.subplots(1, 3, figsize=(15.0, 4.8))
     ax = axes[0]
-    ax.plot(c["u"], c["y"], "-", color="tab:blue", label="SPH-ALE-MOOD")
+    dense = report.get("centrelines_dense")
+    if dense:
+        ax.plot(dense["u"], dense["s"], "-", color="tab:blue", label="SPH-ALE-MOOD")
+    ax.plot(c["u"], c["y"], ".", color="tab:blue", ms=4)
     ax.plot(c["u_ghia"], c["y"], "ks", mfc="none", ms=5, label="Ghia et al. (1982)")
     ax.set_xlabel("u / U on x = 0.5")
     ax.set_ylabel("y / L")
     ax.set_title(f"rms {err['u_centreline']['rms']:.3e}, max {err['u_centreline']['max']:.3e}", fontsize=9)
     ax = axes[1]
-    ax.plot(c["x"], c["v"], "-", color="tab:blue", label="SPH-ALE-MOOD")
+    if dense:
+        ax.plot(dense["s"], dense["v"], "-", color="tab:blue", label="SPH-ALE-MOOD")
+    ax.plot(c["x"], c["v"], ".", color="tab:blue", ms=4)
     ax.plot(c["x"], c["v_ghia"], "ks", mfc="none", ms=5, label="Ghia et al. (1982)")
     ax.set_xlabel("x / L")
     ax.set_ylabel("v / U on y = 0.5")

@@ -4,6 +4,12 @@ Numba's on-disk cache checks only the timestamp of the file that defines a funct
 not of the functions it inlines from other files, so an edited flux could keep running
 from a stale compiled rates kernel. The cache directory is therefore keyed by a hash of
 this package's sources: any change to any numerics file starts a fresh cache.
+
+GNU OpenMP threads spin between parallel regions by default; when another process
+shares the cores (two runs, a test suite beside a run) the spinning threads starve the
+workers and a step can take ten times longer than on one thread. Passive waiting costs
+little when the machine is idle and keeps the parallel kernels at least as fast as one
+thread under contention. Set OMP_WAIT_POLICY yourself to override.
 """
 import hashlib
 import os
@@ -22,3 +28,4 @@ def _source_keyed_cache_dir() -> None:
 
 
 _source_keyed_cache_dir()
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")

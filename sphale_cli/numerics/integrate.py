@@ -18,7 +18,7 @@ from .ghosts import Ghosts, Wall, extend_fields, extend_slopes, make_ghosts
 from .mls import apply_operators, build_operators
 from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, local_bounds, neighbourhood
 from .neighbours import find_neighbours
-from .pairs import pair_kernels
+from .pairs import pair_kernels, scaled_kernels
 from .rates import compute_rates
 from .state import primitives
 from .viscous import add_rows, viscous_rates
@@ -36,6 +36,7 @@ class Physics:
     beta: float
     body_force: np.ndarray = field(default_factory=lambda: np.empty(0))
     viscosity: float = 0.0
+    mls_factor: float = 1.0  # MLS weight support over the SPH kernel's (1: the kernel itself)
 
 
 @dataclass(frozen=True)
@@ -140,7 +141,10 @@ def build_geometry(x: np.ndarray, V: np.ndarray, physics: Physics, domain: Domai
         start, index, disp = find_neighbours(x, h, n, domain.lower, domain.period)
         dist, kern, gradw, self_kern = pair_kernels(start, index, disp, h)
     with timer("mls_operators"):
-        grad_w, hess_w, ok = build_operators(start, disp, kern, self_kern, h)
+        weight, self_weight = kern, self_kern
+        if physics.mls_factor != 1.0:
+            weight, self_weight = scaled_kernels(start, index, dist, h, physics.mls_factor, physics.dim)
+        grad_w, hess_w, ok = build_operators(start, disp, weight, self_weight, h)
     return Geometry(start, index, disp, dist, kern, gradw, self_kern, grad_w, hess_w, ok, h, ghosts)
 
 

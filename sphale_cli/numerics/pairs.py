@@ -27,3 +27,16 @@ def pair_kernels(start, index, disp, h):
             kern[k] = kernel_value(r, hij, dim)
             gradw[k] = -kernel_derivative(r, hij, dim)
     return dist, kern, gradw, self_kern
+
+
+@nb.njit(cache=True, parallel=True)
+def scaled_kernels(start, index, dist, h, factor, dim):
+    """W(r, factor h_ij) per entry and W(0, factor h_i) per particle: a narrower MLS weight."""
+    n = start.size - 1
+    weights = np.empty(dist.size)
+    self_weights = np.empty(n)
+    for i in nb.prange(n):
+        self_weights[i] = kernel_value(0.0, factor * h[i], dim)
+        for k in range(start[i], start[i + 1]):
+            weights[k] = kernel_value(dist[k], factor * 0.5 * (h[i] + h[index[k]]), dim)
+    return weights, self_weights

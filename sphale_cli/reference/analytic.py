@@ -35,9 +35,10 @@ returned exactly: 0 for 0 <= y < L, and for Couette u_p at y = L (the plate).
 ``terms=N`` instead sums exactly N Fourier terms (Couette n = 1..N, Poiseuille n = 0..N-1)
 at every t, as printed in the paper. Its truncation error is largest at t = 0, where by Abel
 summation (the partial sums of (-1)^n sin(n pi s) are bounded by 1/cos(pi s/2))
-|u_Couette(y, 0)| <= 2 |u_p| / (pi (N + 1) cos(pi y/(2L))), i.e. slow near the plate, with the
-Gibbs overshoot of ~9% of u_p next to it, and |u_Poiseuille(y, 0)| <= |fx| L^2/(4 nu pi^3 N^2)
-(from sum_{n>=N} (2n+1)^-3 <= 1/(16 N^2)).
+|u_Couette(y, 0)| <= 2 |u_p| / (pi (N + 1) cos(pi y/(2L))), i.e. slow near the plate, where
+the Gibbs undershoot reaches -0.179 u_p for every N (9% of the jump 2 u_p of the odd periodic
+extension), and |u_Poiseuille(y, 0)| <= |fx| L^2/(4 nu pi^3 N^2) (from
+sum_{n>=N} (2n+1)^-3 <= 1/(16 N^2)).
 
 y may be an array (scalars give 0-d arrays); t is a scalar >= 0; only 0 <= y <= L is meaningful.
 """
