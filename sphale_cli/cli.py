@@ -185,8 +185,9 @@ def _print_report(report: dict) -> None:
     table = Table(title=f"{report['case']} vs {report['reference']} at t = {report['time']:.6g} s "
                         f"({report['particles']} particles)")
     table.add_column("variable")
-    columns = [c for c in ("L1", "L2", "Linf", "overshoot", "final")
-               if any(c in norms for norms in report["errors"].values())]
+    preferred = ["L1", "L2", "Linf", "overshoot", "final", "rms", "max"]
+    present = {k for norms in report["errors"].values() for k, v in norms.items() if isinstance(v, (int, float))}
+    columns = [c for c in preferred if c in present] + sorted(present - set(preferred) - {"range"})
     for column in columns:
         table.add_column(column, justify="right")
     for name, norms in report["errors"].items():

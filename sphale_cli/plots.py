@@ -116,9 +116,18 @@ def plot_comparison(loaded, report: dict | None = None) -> Path:
     fields = loaded.fields
     title = f"{case.case.name}: t = {loaded.time:.3g} s, {fields['volume'].size} particles"
     path = loaded.directory / "compare.png"
-    if case.reference.kind == "taylor_green":
+    if case.reference.kind in ("taylor_green", "couette", "poiseuille", "ghia1982"):
         from .compare import compare_run
-        return plot_taylor_green(path, report or compare_run(loaded), title)
+        report = report or compare_run(loaded)
+        if case.reference.kind == "taylor_green":
+            return plot_taylor_green(path, report, title)
+        if case.reference.kind == "ghia1982":
+            from .compare.cavity import plot_cavity
+            plot_cavity(path, report, fields, title)
+            return path
+        from .compare.channel import plot_channel
+        plot_channel(path, report, title)
+        return path
     if case.reference.kind == "radial_fv":
         radius = blast_radius(case, fields["position"])
         r_fine = np.linspace(0.0, float(radius.max()), 4001)

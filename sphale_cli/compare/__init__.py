@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from ..case import Case, case_from_toml
-from ..case.schema import (BlastInitial, ExactRiemannReference, RadialFVReference, RiemannInitial, TaitEOS,
-                           TaylorGreenReference)
+from ..case.schema import (BlastInitial, CavityReference, CouetteReference, ExactRiemannReference,
+                           PoiseuilleReference, RadialFVReference, RiemannInitial, TaitEOS, TaylorGreenReference)
 from ..io import RUN_H5, SUMMARY, read_run, read_summary
 from ..reference.exact_riemann import RiemannState, StiffenedGasRiemann, TaitRiemann
 from ..reference.radial_fv import solve_radial_stiffened, solve_radial_tait
@@ -157,9 +157,16 @@ def error_norms(numeric: np.ndarray, reference: np.ndarray, weights: np.ndarray,
 
 def compare_run(run: LoadedRun) -> dict:
     """The comparison report: per-variable norms, cost figures, and how the norms are normalised."""
-    if isinstance(run.case.reference, TaylorGreenReference):
+    reference = run.case.reference
+    if isinstance(reference, TaylorGreenReference):
         from .taylor_green import compare_taylor_green
         return _with_cost(run, compare_taylor_green(run))
+    if isinstance(reference, (CouetteReference, PoiseuilleReference)):
+        from .channel import compare_channel
+        return _with_cost(run, compare_channel(run, reference.kind))
+    if isinstance(reference, CavityReference):
+        from .cavity import compare_cavity
+        return _with_cost(run, compare_cavity(run))
     return _with_cost(run, compare_profiles(run))
 
 

@@ -165,29 +165,33 @@ def compare_cavity(run, reynolds: int | None = None, *, reference: dict | None =
 
 
 def _grid_velocity(fields: dict, bounds, n: int = 101):
-    """Particle velocity on an n x n grid over the box: linear on the particles' Delaunay triangles
-    (scipy.interpolate, the griddata 'linear' method), nearest particle in the strip outside them."""
-    from scipy.interpolate import LinearNDInterpolator
+    """Particle velocity on an n x n grid over the box: linear on the particles' Delaunay triangles (what
+    scipy's griddata 'linear' does; matplotlib.tri here, because scipy's per-triangle LAPACK set-up was seen
+    to take tens of seconds on a busy machine with threaded OpenBLAS), nearest particle in the strip
+    between the outer particles and the walls."""
+    import matplotlib.tri as mtri
     (x0, x1), (y0, y1) = bounds
     gx, gy = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
     pts = np.asarray(fields["position"], float)
     vel = np.asarray(fields["velocity"], float)[:, :2]
-    grid = np.full(gx.shape + (2,), np.nan)
-    # only points within the particles' bounding box: qhull's point location can fall back to a brute-force
-    # search (minutes on a 100 x 100 lattice) when it alternates between points inside and outside the hull
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    inside = (gx >= lo[0]) & (gx <= hi[0]) & (gy >= lo[1]) & (gy <= hi[1])
-    grid[inside] = LinearNDInterpolator(pts, vel)(gx[inside], gy[inside])
-    gaps = np.isnan(grid[..., 0])
-    if np.any(gaps):  # the strip between the outer particles and the walls
+    tri = mtri.Triangulation(pts[:, 0], pts[:, 1])
+    finder = tri.get_trifinder()
+    out = []
+    for comp in (0, 1):
+        g = mtri.LinearTriInterpolator(tri, vel[:, comp], trifinder=finder)(gx, gy)
+        out.append(np.ma.filled(g.astype(float), np.nan))
+    gaps = np.isnan(out[0]) | np.isnan(out[1])
+    if np.any(gaps):
         _, nearest = cKDTree(pts).query(np.column_stack([gx[gaps], gy[gaps]]))
-        grid[gaps] = vel[nearest]
-    return gx, gy, grid[..., 0], grid[..., 1]
+        for comp in (0, 1):
+            out[comp][gaps] = vel[nearest, comp]
+    return gx, gy, out[0], out[1]
 
 
 def plot_cavity(path, report: dict, fields: dict, title: str):
     """Three panels: u on x = 0.5 vs y and v on y = 0.5 vs x against Ghia (markers) (Fig. 22), and the
-    speed |u|/U with streamlines (Fig. 23) from the particle velocity interpolated onto a regular grid."""
+    speed |u|/U with streamlines (Fig. 23) from the particle velocity interpolated linearly onto a
+    regular 101 x 101 grid (fields: the final snapshot's "position" and "velocity")."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
