@@ -669,8 +669,8 @@ def run_detect(VU_candidate, V, U_rk, ppd, delta_abs, delta_rel, use_pad=True, u
     candidates = np.arange(n) if candidates is None else candidates
     x = np.zeros((n, 1))
     return set(int(i) for i in detect(candidates, np.asarray(ppd, np.int8), lowest, VU_candidate, V, x, lower,
-                                      upper, np.asarray(delta_abs, float), float(delta_rel), use_pad, use_nad,
-                                      eos_kind, eos))
+                                      upper, np.asarray(delta_abs, float), float(delta_rel),
+                                      np.zeros(VU_candidate.shape[1]), use_pad, use_nad, eos_kind, eos))
 
 
 def test_local_bounds_against_numpy():

@@ -285,11 +285,12 @@ class Integrator:
         if mood.enabled and self.top_order > self.lowest_order:
             with timer("mood_detect"):
                 lower, upper = local_bounds(geo.start, geo.index, U_read)
+                shift = self._source_shift(prim[:n], a1 * dt, Uk.shape[1])
             check = everyone
             while True:
                 with timer("mood_detect"):
                     flagged = detect(check, ppd, self.lowest_order, out.VU, out.V, out.x, lower, upper,
-                                     mood.delta_abs, mood.delta_rel, mood.pad, mood.nad,
+                                     mood.delta_abs, mood.delta_rel, shift, mood.pad, mood.nad,
                                      self.physics.eos_kind, self.physics.eos)
                 if flagged.size == 0:
                     break
@@ -301,6 +302,18 @@ class Integrator:
                 evaluate(check, "mood_recompute")
                 extra += 1
         return out, ppd[:n], extra
+
+    def _source_shift(self, prim: np.ndarray, stage_dt: float, nvar: int) -> np.ndarray:
+        """Per conservative variable, the most a body force changes it in this stage (0 without one)."""
+        shift = np.zeros(nvar)
+        force = self.physics.body_force
+        if force.size:
+            d = self.physics.dim
+            rho_max = float(prim[:, 0].max())
+            shift[1:1 + d] = stage_dt * rho_max * np.abs(force)
+            if self.physics.eos_kind == STIFFENED:
+                shift[-1] = stage_dt * float(np.abs(prim[:, 0] * (prim[:, 1:1 + d] @ force)).max())
+        return shift
 
     def _wrap_periodic(self, x: np.ndarray) -> None:
         for d, period in enumerate(self.domain.period[: x.shape[1]]):

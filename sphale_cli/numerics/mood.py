@@ -78,9 +78,14 @@ def first_inadmissible(VU, V, x, eos_kind, eos):
 
 
 @nb.njit(cache=True, parallel=True)
-def detect(candidates, ppd, lowest, VU, V, x, lower, upper, delta_abs, delta_rel, use_pad, use_nad,
+def detect(candidates, ppd, lowest, VU, V, x, lower, upper, delta_abs, delta_rel, source_shift, use_pad, use_nad,
            eos_kind, eos):
-    """Indices among candidates whose order can still drop (ppd > lowest) and whose state fails a detector."""
+    """Indices among candidates whose order can still drop (ppd > lowest) and whose state fails a detector.
+
+    source_shift[v] widens the NAD bounds by the largest change a source term (body force) can
+    make in this stage: the maximum principle holds for transport and diffusion, not for a
+    fluid that a body force accelerates everywhere at once.
+    """
     m = candidates.size
     flag = np.zeros(m, dtype=np.bool_)
     nvar = VU.shape[1]
@@ -94,7 +99,7 @@ def detect(candidates, ppd, lowest, VU, V, x, lower, upper, delta_abs, delta_rel
         if use_nad:
             for v in range(nvar):
                 value = VU[i, v] / V[i]
-                delta = max(delta_abs[v], delta_rel * (upper[i, v] - lower[i, v]))
+                delta = max(delta_abs[v], delta_rel * (upper[i, v] - lower[i, v])) + source_shift[v]
                 # written so that NaN fails it too
                 if not (lower[i, v] - delta <= value <= upper[i, v] + delta):
                     flag[a] = True

@@ -1,0 +1,138 @@
+"""Viscous flow and walls: Taylor-Green convergence, Couette/Poiseuille against their series,
+no-slip walls, the cavity's vortex, and that inviscid scenes carry none of it."""
+import math
+
+import numpy as np
+import pytest
+
+from sphale_cli.assemble import assemble
+from sphale_cli.case import case_to_toml, load_case
+from sphale_cli.compare import compare_run, load_run
+from sphale_cli.driver import run_simulation
+from sphale_cli.numerics.ghosts import Wall, extend_fields, extend_slopes, make_ghosts
+from sphale_cli.numerics.integrate import build_geometry
+from sphale_cli.numerics.mls import apply_operators
+
+TG = "cases/ci/taylor_green_re100_dx50.toml"
+
+
+def run_case(tmp_path, case_file, *overrides):
+    case = load_case(case_file, list(overrides) + ['output.formats=["hdf5"]'])
+    run_dir = tmp_path / f"{case.case.name}_{abs(hash(overrides))}"
+    result = run_simulation(assemble(case), run_dir, case_to_toml(case))
+    assert result.exit_code == 0, result.message
+    return result, compare_run(load_run(result.run_dir))
+
+
+@pytest.fixture(scope="module")
+def taylor_green(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("tg")
+    return {dx: run_case(tmp, TG, f"particles.spacing={dx}", "output.every=0.25")[1] for dx in (0.04, 0.02)}
+
+
+def test_taylor_green_velocity_error_converges_at_second_order(taylor_green):
+    coarse = taylor_green[0.04]["errors"]["velocity"]["L2"]
+    fine = taylor_green[0.02]["errors"]["velocity"]["L2"]
+    order = math.log(coarse / fine) / math.log(2.0)
+    assert order >= 2.0, (coarse, fine, order)
+
+
+def test_taylor_green_kinetic_energy_within_its_discretisation_error(taylor_green):
+    """The KE error converges at about third order (benchmarks/study_taylor_green.py: with the
+    default MLS weight 30% at dx = 1/50, 3.4% at 1/100 in the independent implementation); at
+    dx = 1/50 it is bounded by that study's figure and the scheme only ever loses energy."""
+    series = taylor_green[0.02]["time_series"]
+    for row in series:
+        assert -0.35 <= row["ke_error"] <= 1e-6, row
+        assert row["max_speed"] <= row["max_speed_exact"] * (1 + 1e-6), row
+    assert series[-1]["t_star"] == pytest.approx(1.0)
+
+
+@pytest.mark.slow
+def test_taylor_green_order_holds_to_dx_100(tmp_path, taylor_green):
+    _, report = run_case(tmp_path, TG, "particles.spacing=0.01", "output.every=0.5")
+    fine = report["errors"]["velocity"]["L2"]
+    order = math.log(taylor_green[0.02]["errors"]["velocity"]["L2"] / fine) / math.log(2.0)
+    assert order >= 2.0, order
+
+
+@pytest.mark.parametrize("flow", ["couette", "poiseuille"])
+def test_channel_flows_converge_to_their_series_with_no_slip(tmp_path, flow):
+    """u(y, t = 1 s) against eq. 17 / eq. 18 at dx = L/20 and L/40: the error must fall at
+    least at first order (the viscous operator is second order in the interior) and the
+    wall must hold: extrapolated to the wall the fluid moves with it, up to the linear
+    extrapolation's own error for a curved profile (3 dx^2/L^2 for the parabola)."""
+    errors = {}
+    for rows in (20, 40):
+        _, report = run_case(tmp_path / str(rows), f"cases/ci/{flow}_re10.toml", f"particles.count=[{rows // 2}, {rows}]",
+                             "time.end=1.0", "output.every=0.5")
+        errors[rows] = report["errors"]["velocity"]["Linf"]
+        slip = report["wall_slip"]
+        expected = 0.0 if flow == "couette" else 3.0 / rows ** 2
+        for side in ("bottom", "top"):
+            assert abs(slip[side] - expected) < 0.5 * 3.0 / rows ** 2 + 1e-4, (rows, side, slip[side], expected)
+    order = math.log(errors[20] / errors[40]) / math.log(2.0)
+    assert order >= 1.0, (errors, order)
+    assert errors[40] < 0.01, errors
+
+
+def test_couette_reaches_the_linear_profile(tmp_path):
+    _, report = run_case(tmp_path, "cases/ci/couette_re10.toml", "time.end=8.0", "output.every=8.0")
+    # the series' transient at t = 8 s is exp(-nu pi^2 t) = 4e-4 of the plate speed: what is left is the scheme's
+    assert report["errors"]["velocity"]["Linf"] < 1e-3, report["errors"]
+
+
+def test_cavity_spins_up_its_primary_vortex_without_blowing_up(tmp_path):
+    result, report = run_case(tmp_path, "cases/ci/cavity_re100.toml", "particles.count=[20, 20]", "time.end=5.0",
+                              "output.every=5.0")
+    final = load_run(result.run_dir).fields
+    assert all(np.all(np.isfinite(v)) for v in final.values())
+    lines = report["centrelines"]
+    u_mid = np.interp(0.5, lines["y"], lines["u"])
+    v_left = np.interp(0.25, lines["x"], lines["v"])
+    v_right = np.interp(0.75, lines["x"], lines["v"])
+    assert u_mid < 0.0 < v_left and v_right < 0.0, (u_mid, v_left, v_right)
+    assert np.abs(final["velocity"]).max() < 1.5  # the lid moves at 1
+
+
+def test_antisymmetric_ghosts_carry_a_linear_shear_through_the_wall():
+    """u = a y with the wall at y = 0 at rest: u_G = -u_F is the same linear field beyond the
+    wall, so MLS gradients next to the wall are exact and the ghosts' own are a."""
+    case = load_case("cases/ci/couette_re10.toml")
+    sim = assemble(case)
+    state = sim.initial
+    a = 0.7
+    x = state.x
+    walls = (Wall(axis=1, position=0.0, inward=1.0, velocity=np.zeros(2)),)
+    geo = build_geometry(x, state.V, sim.physics, sim.domain, walls=walls)
+    prim = np.column_stack([np.ones(len(x)), a * x[:, 1], np.zeros(len(x))])
+    U = prim.copy()
+    U[:, 1:] *= prim[:, :1]
+    prim_all, *_ = extend_fields(geo.ghosts, prim, U, state.V, np.zeros(len(x)), np.ones(len(x)), False)
+    grad, hess = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim_all, True)
+    grad_all, _ = extend_slopes(geo.ghosts, grad, hess)
+    near = x[:, 1] < 0.5 * case.particles.bounds[1][1]
+    assert np.allclose(grad[near, 1, 1], a, rtol=1e-10), grad[near, 1, 1]
+    assert np.allclose(grad_all[len(x):, 1, 1], a, rtol=1e-10)
+    assert np.allclose(prim_all[len(x):, 1], a * geo.ghosts.position[:, 1], rtol=1e-12)
+
+
+def test_ghosts_exist_only_where_walls_do():
+    x = np.random.default_rng(1).random((50, 2))
+    assert make_ghosts(x, [], 0.2).count == 0
+    walls = [Wall(0, 0.0, 1.0, np.zeros(2)), Wall(1, 0.0, 1.0, np.zeros(2))]
+    g = make_ghosts(x, walls, 0.2)
+    corner = np.sum((x[:, 0] < 0.2) & (x[:, 1] < 0.2))
+    assert g.count == np.sum(x[:, 0] < 0.2) + np.sum(x[:, 1] < 0.2) + corner
+    assert np.all((g.position[:, 0] < 0) | (g.position[:, 1] < 0))
+
+
+def test_an_inviscid_scene_has_no_viscous_machinery():
+    inviscid = assemble(load_case(TG, ["fluid.viscosity=0.0", 'reference = { kind = "none" }']))
+    viscous = assemble(load_case(TG))
+    assert not inviscid.integrator.viscous and inviscid.integrator._dVU_viscous is None
+    assert viscous.integrator.viscous
+    state = inviscid.initial
+    inviscid.integrator.step(state, 1e-4)
+    assert "viscous" not in inviscid.integrator.timer.seconds
+    assert inviscid.integrator.fixed_geometry.ghosts is None
