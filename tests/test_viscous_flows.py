@@ -38,12 +38,12 @@ def test_taylor_green_velocity_error_converges_at_second_order(taylor_green):
 
 
 def test_taylor_green_kinetic_energy_within_its_discretisation_error(taylor_green):
-    """The KE error converges at about third order (benchmarks/study_taylor_green.py: with the
-    default MLS weight 30% at dx = 1/50, 3.4% at 1/100 in the independent implementation); at
-    dx = 1/50 it is bounded by that study's figure and the scheme only ever loses energy."""
+    """benchmarks/study_taylor_green.py (default MLS support 3 dx): KE error -99.7% at dx = 1/25,
+    -9.3% at 1/50, -0.31% at 1/100, so at 1/50 the discretisation error is about 10%; the
+    scheme only ever loses energy (Rusanov dissipation), never gains it."""
     series = taylor_green[0.02]["time_series"]
     for row in series:
-        assert -0.35 <= row["ke_error"] <= 1e-6, row
+        assert -0.12 <= row["ke_error"] <= 1e-6, row
         assert row["max_speed"] <= row["max_speed_exact"] * (1 + 1e-6), row
     assert series[-1]["t_star"] == pytest.approx(1.0)
 

@@ -290,7 +290,8 @@ class Scheme(Section):
                                     "(parachute), 2 = linear, 3 = quadratic Taylor from the MLS Hessian.")
     mls_support: float = Field(
         4.0, gt=2.0, description="Support radius of the MLS weight (a cubic spline) in particle spacings "
-        "V^(1/D); 4 = 2 beta at beta = 2, i.e. the SPH kernel itself. Narrower weights fit more locally.")
+        "V^(1/D); 4 = 2 beta at beta = 2 is the SPH kernel itself (METHOD.md's calibration). 3 is better on "
+        "R1, R2, the blast and Taylor-Green, worse on the impulsively started Couette flow: docs/schemes.md.")
     cascade: list[Literal[1, 2, 3]] | None = Field(
         None, min_length=1, description="MOOD order cascade, highest first, ending at 1 (default [order, 1] as in the paper).")
 
