@@ -161,28 +161,29 @@ class RectangleDomain(Section):
 Domain2D = Annotated[Union[DiscDomain, RectangleDomain], Field(discriminator="kind")]
 
 
-class RadialParticles(Section):
-    """Concentric rings at spacing dx inside a disc, about 2 pi r / dx particles per ring."""
-    layout: Literal["radial"]
-    domain: DiscDomain
-    spacing: PositiveFloat = Field(description="Ring spacing and nominal particle spacing dx [m].")
+class _LayoutInDomain(Section):
+    """A layout that fills a domain: its box is the domain's."""
 
     def bounding_box(self) -> list[list[float]]:
         return self.domain.bounding_box()
 
 
-class DelaunayParticles(Section):
+class RadialParticles(_LayoutInDomain):
+    """Concentric rings at spacing dx inside a disc, about 2 pi r / dx particles per ring."""
+    layout: Literal["radial"]
+    domain: DiscDomain
+    spacing: PositiveFloat = Field(description="Ring spacing and nominal particle spacing dx [m].")
+
+
+class DelaunayParticles(_LayoutInDomain):
     """Barycentres of a Delaunay triangulation of a quasi-uniform point set; volume = triangle area."""
     layout: Literal["delaunay"]
     domain: Domain2D
     spacing: PositiveFloat = Field(description="Nominal particle spacing dx (sqrt of the mean volume) [m].")
     seed: int = Field(0, ge=0, description="Seed of the generating points' jitter.")
 
-    def bounding_box(self) -> list[list[float]]:
-        return self.domain.bounding_box()
 
-
-class RandomParticles(Section):
+class RandomParticles(_LayoutInDomain):
     """The Delaunay layout with each particle displaced by a random fraction of its local spacing."""
     layout: Literal["random"]
     domain: Domain2D
@@ -190,9 +191,6 @@ class RandomParticles(Section):
     seed: int = Field(0, ge=0, description="Seed of the layout and of the displacements.")
     amplitude: float = Field(0.25, gt=0.0, le=1.0, description="Largest displacement as a fraction of the "
                              "local spacing sqrt(V), in (0, 1].")
-
-    def bounding_box(self) -> list[list[float]]:
-        return self.domain.bounding_box()
 
 
 Particles = Annotated[Union[CartesianParticles, RadialParticles, DelaunayParticles, RandomParticles],
