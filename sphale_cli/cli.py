@@ -16,6 +16,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from .progress import RichReporter
+
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="SPH-ALE-MOOD solver for weakly compressible viscous flow.")
 console = Console()
@@ -105,7 +107,7 @@ def run(case_path: Path = typer.Argument(..., metavar="CASE", help="Case file (T
     from .driver import run_simulation
     sim = assemble(case)
     setup = time.perf_counter() - tick
-    result = run_simulation(sim, run_dir, case_to_toml(case), overwrite=True, reporter=_Reporter(quiet),
+    result = run_simulation(sim, run_dir, case_to_toml(case), overwrite=True, reporter=RichReporter(console, quiet),
                             setup_seconds=setup)
     s = result.summary
     walls = s["wall_seconds"]
@@ -117,36 +119,6 @@ def run(case_path: Path = typer.Argument(..., metavar="CASE", help="Case file (T
                   f"compile {walls['compile']:.3g} s, output {walls['output']:.3g} s{rate}", highlight=False)
     console.print(f"results in {result.run_dir}", highlight=False)
     raise typer.Exit(result.exit_code)
-
-
-class _Reporter:
-    """Rich progress for the Reporter protocol of the driver."""
-
-    def __init__(self, quiet: bool):
-        self.quiet = quiet or not console.is_terminal
-        self._progress = None
-
-    def start(self, sim, run_dir):
-        if self.quiet:
-            return
-        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-        self._progress = Progress(
-            TextColumn("[bold]{task.description}"), BarColumn(),
-            TextColumn("t = {task.fields[t]:.4g} s"), TextColumn("step {task.fields[step]}"),
-            TextColumn("dt {task.fields[dt]:.3g}"), TextColumn("MOOD fallbacks {task.fields[fallbacks]}"),
-            TimeRemainingColumn(), console=console)
-        self._task = self._progress.add_task(sim.case.case.name, total=sim.case.time.end, t=0.0, step=0,
-                                             dt=0.0, fallbacks=0)
-        self._progress.start()
-
-    def progress(self, p):
-        if self._progress is not None:
-            self._progress.update(self._task, completed=p.time, t=p.time, step=p.step, dt=p.dt,
-                                  fallbacks=p.fallbacks)
-
-    def finish(self, summary):
-        if self._progress is not None:
-            self._progress.stop()
 
 
 @app.command()

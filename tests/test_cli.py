@@ -95,3 +95,12 @@ def test_unstable_run_exits_3_and_keeps_last_good_snapshot(tmp_path):
 def test_compare_of_a_missing_run_exits_2(tmp_path):
     result = invoke("compare", tmp_path)
     assert result.exit_code == 2 and "run.h5" in result.output
+
+
+def test_reproduce_writes_a_report_with_figures_and_costs(tmp_path):
+    from sphale_cli.reproduce import main
+    report = tmp_path / "docs" / "validation.md"
+    assert main(["--only", "riemann_r1", "--runs", str(tmp_path / "runs"), "--report", str(report)]) == 0
+    text = report.read_text()
+    assert "## riemann_r1" in text and "particle-steps/s" in text and "L1" in text
+    assert (tmp_path / "docs" / "validation" / "riemann_r1.png").stat().st_size > 10_000
