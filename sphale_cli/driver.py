@@ -76,7 +76,8 @@ class _Snapshots:
         tick = time.perf_counter()
         fields = self.sim.fields(state, order)
         if self.hdf5 is not None:
-            self.hdf5.write(self.count, t, step, fields)
+            ghosts = self.sim.integrator.ghost_state(state) if self.sim.case.output.ghosts else None
+            self.hdf5.write(self.count, t, step, {**fields, **(ghosts or {})})
         if self.vtu is not None:
             data = {k: v for k, v in fields.items() if k != "position"}
             self.vtu.write(self.count, t, fields["position"], data)

@@ -136,3 +136,18 @@ def test_an_inviscid_scene_has_no_viscous_machinery():
     inviscid.integrator.step(state, 1e-4)
     assert "viscous" not in inviscid.integrator.timer.seconds
     assert inviscid.integrator.fixed_geometry.ghosts is None
+
+
+def test_ghosts_are_written_only_on_request_and_never_as_fluid(tmp_path):
+    from sphale_cli.io import read_run
+    for flag in ("false", "true"):
+        case = load_case("cases/ci/couette_re10.toml", [f"output.ghosts={flag}", "time.end=0.02",
+                                                       'output.formats=["hdf5"]'])
+        result = run_simulation(assemble(case), tmp_path / flag, case_to_toml(case))
+        final = read_run(result.run_dir / "run.h5").final.fields
+        assert final["position"].shape[0] == 200  # fluid only, whatever the flag
+        assert ("ghost_position" in final) == (flag == "true")
+    top = final["ghost_position"][:, 1] > 1.0
+    source = final["ghost_source"][top]
+    expected = 2.0 * np.array([1.0, 0.0]) - final["velocity"][source]  # eq. 19 with the moving plate
+    assert np.allclose(final["ghost_velocity"][top], expected, rtol=1e-12, atol=1e-14)

@@ -359,6 +359,8 @@ class Output(Section):
                                         "at t = 0 and at the end are always written.")
     formats: list[Literal["vtu", "hdf5"]] = Field(["vtu", "hdf5"], description="Snapshot formats.")
     log_every: int = Field(1, gt=0, description="Write a log.jsonl record every this many steps.")
+    ghosts: bool = Field(False, description="Also write the wall ghost particles of each snapshot (HDF5 datasets "
+                         "ghost_position, ghost_velocity, ghost_density, ghost_source); never as fluid particles.")
 
 
 # --- [reference] ----------------------------------------------------------------------

@@ -219,6 +219,21 @@ class Integrator:
             return self.fixed_geometry
         return build_geometry(state.x, state.V, self.physics, self.domain, self.timer, self.walls)
 
+    def ghost_state(self, state: ParticleState) -> dict[str, np.ndarray] | None:
+        """Positions and fields of the wall ghosts of this state (None without walls), for output."""
+        if not self.walls:
+            return None
+        ghosts = (self.fixed_geometry.ghosts if self.fixed_geometry is not None
+                  else make_ghosts(state.x, list(self.walls),
+                                   2.0 * float(smoothing_length(state.V, self.physics.beta, self.physics.dim).max())))
+        prim, p, c = primitives(state.U, self.physics.eos_kind, self.physics.eos)
+        prim_all, _, _, p_all, _ = extend_fields(ghosts, prim, state.U, state.V, p, c,
+                                                 self.physics.eos_kind == STIFFENED)
+        n, d = state.V.size, self.physics.dim
+        return {"ghost_position": ghosts.position, "ghost_density": prim_all[n:, 0],
+                "ghost_velocity": prim_all[n:, 1:1 + d], "ghost_pressure": p_all[n:],
+                "ghost_source": ghosts.source.astype(np.int64)}
+
     def stable_dt(self, state: ParticleState, cfl: float, viscous_cfl: float) -> float:
         prim, _, c = primitives(state.U, self.physics.eos_kind, self.physics.eos)
         h = smoothing_length(state.V, self.physics.beta, self.physics.dim)
