@@ -178,7 +178,7 @@ def assemble(case: Case) -> Simulation:
                       mls_factor=case.scheme.mls_support / (2.0 * case.scheme.beta))
     mood = Mood(cascade=tuple(case.scheme.order_cascade()), enabled=case.mood.enabled, pad=case.mood.pad,
                 nad=case.mood.nad, delta_abs=case.mood.nad_absolute * nad_scales(case, U, eos_kind, eos),
-                delta_rel=case.mood.nad_relative)
+                delta_rel=case.mood.nad_relative, smooth_extrema=case.mood.smooth_extrema)
     domain = build_domain(case, V)
     state = ParticleState(x=x, V=V, VU=U * V[:, None])
     integrator = Integrator(physics, mood, domain, state, build_walls(case))

@@ -965,3 +965,29 @@ def test_lagrangian_uniform_expansion_is_exact(kind, cascade):
             assert np.all(np.abs(change / expected - 1) <= 1e-2), (
                 f"order 1 entropy rise {change.min():.4e}..{change.max():.4e}, expected the Rusanov heating "
                 f"(gamma - 1) 0.9375 S rho a^2 dx t / (p + pc) = {expected:.4e}")
+
+
+def test_smooth_extremum_relaxation_accepts_a_rising_smooth_maximum_and_keeps_a_spike():
+    from sphale_cli.numerics.integrate import Domain, Physics, build_geometry
+    from sphale_cli.numerics.mls import apply_operators
+    from sphale_cli.numerics.mood import keep_unsmooth
+    n = 60
+    x = ((np.arange(n) + 0.5) / n)[:, None]
+    V = np.full(n, 1.0 / n)
+    physics = Physics(dim=1, eos_kind=TAIT, eos=TAIT_WATER, lagrangian=False, beta=2.0)
+    geo = build_geometry(x, V, physics, Domain(np.zeros(2), np.zeros(2)))
+    base = 1000.0 + 10.0 * np.cos(2 * np.pi * (x[:, 0] - 0.5))
+    U_rk = np.column_stack([base, np.zeros(n)])
+    lower, upper = local_bounds(geo.start, geo.index, U_rk)
+    centre = n // 2
+    zero = np.zeros(2)
+    for candidate, expect_kept in ((U_rk + np.array([0.5, 0.0]), False),  # the whole bump rises: smooth
+                                   (U_rk.copy(), True)):                  # a one-particle spike
+        if expect_kept:
+            candidate[centre, 0] += 0.5
+        VU = candidate * V[:, None]
+        flagged = np.array([centre])
+        _, curvature = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, candidate, True)
+        kept = keep_unsmooth(flagged, VU, V, x, lower, upper, np.array([1e-6, 1e-6]), 1e-3, zero, curvature,
+                             geo.start, geo.index, TAIT, TAIT_WATER)
+        assert (kept.size == 1) == expect_kept, (expect_kept, kept)

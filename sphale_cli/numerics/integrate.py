@@ -16,7 +16,7 @@ import numpy as np
 from .eos import STIFFENED
 from .ghosts import Ghosts, Wall, extend_fields, extend_slopes, make_ghosts
 from .mls import apply_operators, build_operators
-from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, local_bounds, neighbourhood
+from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, keep_unsmooth, local_bounds, neighbourhood
 from .neighbours import find_neighbours
 from .pairs import pair_kernels, scaled_kernels
 from .rates import compute_rates
@@ -54,6 +54,7 @@ class Mood:
     nad: bool = True
     delta_abs: np.ndarray = field(default_factory=lambda: np.zeros(0))
     delta_rel: float = 1e-3
+    smooth_extrema: bool = False  # accept NAD violations at smooth extrema (u2 relaxation)
 
 
 @dataclass
@@ -307,6 +308,9 @@ class Integrator:
                     flagged = detect(check, ppd, self.lowest_order, out.VU, out.V, out.x, lower, upper,
                                      mood.delta_abs, mood.delta_rel, shift, mood.pad, mood.nad,
                                      self.physics.eos_kind, self.physics.eos)
+                if flagged.size and mood.smooth_extrema:
+                    with timer("mood_detect"):
+                        flagged = self._not_smooth(flagged, out, geo, ghosts, lower, upper, shift)
                 if flagged.size == 0:
                     break
                 with timer("mood_detect"):
@@ -317,6 +321,19 @@ class Integrator:
                 evaluate(check, "mood_recompute")
                 extra += 1
         return out, ppd[:n], extra
+
+    def _not_smooth(self, flagged, candidate: ParticleState, geo: Geometry, ghosts, lower, upper, shift):
+        """Drop from flagged the smooth extrema of the candidate (its MLS curvature keeps its sign)."""
+        mood = self.mood
+        U = candidate.U
+        U_all = U
+        if ghosts is not None:
+            prim, p, c = primitives(U, self.physics.eos_kind, self.physics.eos)
+            _, U_all, _, _, _ = extend_fields(ghosts, prim, U, candidate.V, p, c, self.physics.eos_kind == STIFFENED)
+        _, curvature = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, U_all, True)
+        return keep_unsmooth(flagged, candidate.VU, candidate.V, candidate.x, lower, upper, mood.delta_abs,
+                             mood.delta_rel, shift, curvature, geo.start, geo.index,
+                             self.physics.eos_kind, self.physics.eos)
 
     def _source_shift(self, prim: np.ndarray, stage_dt: float, nvar: int) -> np.ndarray:
         """Per conservative variable, the most a body force changes it in this stage (0 without one)."""

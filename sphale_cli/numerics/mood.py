@@ -118,3 +118,53 @@ def neighbourhood(particles, start, index, n):
             if j < n:
                 mark[j] = True
     return np.nonzero(mark)[0]
+
+
+@nb.njit(cache=True, parallel=True)
+def keep_unsmooth(flagged, VU, V, x, lower, upper, delta_abs, delta_rel, source_shift, curvature, start, index,
+                  eos_kind, eos):
+    """The flagged particles that are not smooth extrema (Diot, Clain & Loubere 2012, 'u2' relaxation).
+
+    A particle that passes PAD and breaks the NAD bound of variable v is accepted when, in
+    every direction, the candidate's second derivative of v keeps one sign over the particle
+    and its neighbours with min |.| >= max |.| / 2: a smooth maximum or minimum moving, not
+    a new oscillation. curvature[i, v, c] are the candidate's MLS second derivatives (1D: xx;
+    2D: xx, yy in columns 0 and 2).
+    """
+    n_curv = start.size - 1
+    keep = np.ones(flagged.size, dtype=np.bool_)
+    nvar = VU.shape[1]
+    n_dir = curvature.shape[2]
+    for a in nb.prange(flagged.size):
+        i = flagged[a]
+        if admissibility(i, VU, V, x, eos_kind, eos) != PAD_OK:
+            continue
+        smooth = True
+        for v in range(nvar):
+            value = VU[i, v] / V[i]
+            delta = max(delta_abs[v], delta_rel * (upper[i, v] - lower[i, v])) + source_shift[v]
+            if lower[i, v] - delta <= value <= upper[i, v] + delta:
+                continue
+            for c in range(n_dir):
+                if n_dir == 3 and c == 1:
+                    continue  # the mixed derivative has no sign to keep
+                lo = curvature[i, v, c]
+                hi = curvature[i, v, c]
+                small = abs(curvature[i, v, c])
+                large = small
+                for k in range(start[i], start[i + 1]):
+                    j = index[k]
+                    if j >= n_curv:
+                        continue  # ghosts carry no candidate curvature
+                    X = curvature[j, v, c]
+                    lo = min(lo, X)
+                    hi = max(hi, X)
+                    small = min(small, abs(X))
+                    large = max(large, abs(X))
+                if not (lo * hi > 0.0 and small >= 0.5 * large):
+                    smooth = False
+                    break
+            if not smooth:
+                break
+        keep[a] = not smooth
+    return flagged[keep]
