@@ -33,6 +33,7 @@ docs: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_riemann_1d.py
 	$(BIN)/python benchmarks/bench_blast_2d.py
+	$(BIN)/python benchmarks/bench_viscous_2d.py
 
 reproduce: $(STAMP)
 	$(BIN)/python -m sphale_cli.reproduce

@@ -1,0 +1,61 @@
+"""Eulerian viscous MOOD scheme: particle-steps per second on Taylor-Green and the cavity.
+
+    python benchmarks/bench_viscous_2d.py [--steps 50]
+
+Full SSP-RK3 steps from the initial state after one warm-up step (compiled kernels
+loaded), with the solver phases apart, for:
+- Taylor-Green Re 100 at dx = 1/50 and 1/100, and the same scene inviscid (viscosity 0),
+  which computes no viscous term at all: the `viscous` column shows the saving;
+- the lid-driven cavity Re 100 at 50 x 50 and 100 x 100 (walls: ghost refresh included).
+"""
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+
+from sphale_cli.assemble import assemble
+from sphale_cli.case import load_case
+
+PHASES = ("mls_derivatives", "viscous", "fluxes", "mood_detect", "mood_recompute")
+RUNS = [
+    ("taylor_green Re100 dx=1/50", "cases/taylor_green_re100.toml", ["particles.spacing=0.02"]),
+    ("  same, inviscid", "cases/taylor_green_re100.toml",
+     ["particles.spacing=0.02", "fluid.viscosity=0.0", 'reference = { kind = "none" }']),
+    ("taylor_green Re100 dx=1/100", "cases/taylor_green_re100.toml", []),
+    ("  same, inviscid", "cases/taylor_green_re100.toml", ["fluid.viscosity=0.0", 'reference = { kind = "none" }']),
+    ("cavity Re100 50x50", "cases/cavity_re100.toml", ["particles.count=[50, 50]"]),
+    ("cavity Re100 100x100", "cases/cavity_re100.toml", []),
+]
+
+
+def measure(case_file: str, overrides: list[str], steps: int) -> dict:
+    case = load_case(case_file, overrides)
+    sim = assemble(case)
+    integrator, state = sim.integrator, sim.initial
+    integrator.step(state.copy(), integrator.stable_dt(state, case.time.cfl, case.time.viscous_cfl))
+    integrator.timer.reset()
+    tick = time.perf_counter()
+    for _ in range(steps):
+        state, _ = integrator.step(state, integrator.stable_dt(state, case.time.cfl, case.time.viscous_cfl))
+    seconds = time.perf_counter() - tick
+    return {"n": sim.n_particles, "per_step": seconds / steps, "rate": sim.n_particles * steps / seconds,
+            "phases": {p: integrator.timer.seconds.get(p, 0.0) / steps for p in PHASES}}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=50)
+    args = parser.parse_args()
+    header = f"{'run':30} {'N':>6} {'s/step':>8} {'p-steps/s':>10} " + " ".join(f"{p[:13]:>13}" for p in PHASES)
+    print(header)
+    print("-" * len(header))
+    for label, case_file, overrides in RUNS:
+        r = measure(case_file, overrides, args.steps)
+        print(f"{label:30} {r['n']:>6} {r['per_step']:>8.4f} {r['rate']:>10.3e} "
+              + " ".join(f"{r['phases'][p]:>13.5f}" for p in PHASES), flush=True)
+    print(f"phase columns: seconds per step; peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+
+
+if __name__ == "__main__":
+    main()
