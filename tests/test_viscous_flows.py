@@ -151,3 +151,30 @@ def test_ghosts_are_written_only_on_request_and_never_as_fluid(tmp_path):
     source = final["ghost_source"][top]
     expected = 2.0 * np.array([1.0, 0.0]) - final["velocity"][source]  # eq. 19 with the moving plate
     assert np.allclose(final["ghost_velocity"][top], expected, rtol=1e-12, atol=1e-14)
+
+
+def test_walls_without_corners_conserve_mass():
+    """Mirror ghosts pair up across a plane wall: the pair (i, ghost of s) is the mirror image
+    of (s, ghost of i), and their mass fluxes cancel exactly (static or tangentially moving wall)."""
+    case = load_case("cases/ci/couette_re10.toml")
+    sim = assemble(case)
+    state = sim.initial
+    mass0 = state.VU[:, 0].sum()
+    for _ in range(200):
+        state, _ = sim.integrator.step(state, sim.integrator.stable_dt(state, 0.4, 0.125))
+    assert abs(state.VU[:, 0].sum() / mass0 - 1.0) < 1e-13
+
+
+@pytest.mark.xfail(strict=True, reason="known defect: a corner ghost (point reflection) has no mirror partner "
+                   "pair, so mass leaks through box corners (-7e-4 of the mass per second on the 20 x 20 "
+                   "cavity); it keeps the cavity from becoming steady")
+def test_box_corners_conserve_mass():
+    case = load_case("cases/ci/cavity_re100.toml", ["particles.count=[20, 20]"])
+    sim = assemble(case)
+    state, t = sim.initial, 0.0
+    mass0 = state.VU[:, 0].sum()
+    while t < 1.0:
+        dt = sim.integrator.stable_dt(state, 0.4, 0.125)
+        state, _ = sim.integrator.step(state, dt)
+        t += dt
+    assert abs(state.VU[:, 0].sum() / mass0 - 1.0) < 1e-10
