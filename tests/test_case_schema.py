@@ -186,8 +186,8 @@ def _build(base: Path, overrides=(), drop=(), edit=None):
 MALFORMED = [
     ("negative-density", R1, {"overrides": ["initial.left.density=-1100.0"]},
      ["initial.left.density", "-1100.0"]),
-    ("tait-gamma-one", R1, {"overrides": ["eos.gamma=1.0"]}, ["eos.gamma", "1.0", "> 1"]),
-    ("tammann-gamma-below-one", R2, {"overrides": ["eos.gamma=0.9"]}, ["eos.gamma", "0.9", "> 1"]),
+    ("tait-gamma-one", R1, {"overrides": ["eos.gamma=1.0"]}, ["eos.gamma", "1.0", "greater than 1"]),
+    ("tammann-gamma-below-one", R2, {"overrides": ["eos.gamma=0.9"]}, ["eos.gamma", "0.9", "greater than 1"]),
     ("cfl-zero", R1, {"overrides": ["time.cfl=0"]}, ["time.cfl", "0", "(0, 1]"]),
     ("cfl-above-one", R1, {"overrides": ["time.cfl=1.5"]}, ["time.cfl", "1.5", "(0, 1]"]),
     ("tait-with-pressure", R1, {"overrides": ["initial.left.pressure=1e5"]},

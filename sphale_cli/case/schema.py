@@ -13,6 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+AboveOne = Annotated[float, Field(gt=1.0, allow_inf_nan=False)]
 
 
 class Section(BaseModel):
@@ -33,29 +34,15 @@ class TaitEOS(Section):
     kind: Literal["tait"]
     rho0: PositiveFloat = Field(description="Reference density [kg/m^3].")
     c0: PositiveFloat = Field(description="Reference sound speed [m/s].")
-    gamma: float = Field(description="Polytropic exponent, > 1.", allow_inf_nan=False)
+    gamma: AboveOne = Field(description="Polytropic exponent, > 1.")
     p0: FiniteFloat = Field(0.0, description="Background pressure [Pa].")
-
-    @field_validator("gamma")
-    @classmethod
-    def _gamma_above_one(cls, value: float) -> float:
-        if not value > 1.0:
-            raise ValueError(f"gamma = {value} is not allowed: it must be > 1")
-        return value
 
 
 class TammannEOS(Section):
     """Stiffened gas: p = (gamma - 1) rho e - gamma pc. Full energy equation."""
     kind: Literal["tammann"]
-    gamma: float = Field(description="Ratio of specific heats, > 1.", allow_inf_nan=False)
+    gamma: AboveOne = Field(description="Ratio of specific heats, > 1.")
     pc: FiniteFloat = Field(0.0, ge=0.0, description="Stiffening pressure [Pa], >= 0 (0: ideal gas).")
-
-    @field_validator("gamma")
-    @classmethod
-    def _gamma_above_one(cls, value: float) -> float:
-        if not value > 1.0:
-            raise ValueError(f"gamma = {value} is not allowed: it must be > 1")
-        return value
 
 
 EOS = Annotated[Union[TaitEOS, TammannEOS], Field(discriminator="kind")]
