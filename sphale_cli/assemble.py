@@ -175,7 +175,8 @@ def assemble(case: Case) -> Simulation:
         body_force = np.empty(0)
     physics = Physics(dim=dim, eos_kind=eos_kind, eos=eos, lagrangian=case.frame.kind == "lagrangian",
                       beta=case.scheme.beta, body_force=body_force, viscosity=case.fluid.viscosity,
-                      mls_factor=case.scheme.mls_support / (2.0 * case.scheme.beta))
+                      mls_factor=case.scheme.mls_support / (2.0 * case.scheme.beta),
+                      corrected_viscous=case.scheme.viscous_operator == "corrected")
     mood = Mood(cascade=tuple(case.scheme.order_cascade()), enabled=case.mood.enabled, pad=case.mood.pad,
                 nad=case.mood.nad, delta_abs=case.mood.nad_absolute * nad_scales(case, U, eos_kind, eos),
                 delta_rel=case.mood.nad_relative, smooth_extrema=case.mood.smooth_extrema)

@@ -991,3 +991,35 @@ def test_smooth_extremum_relaxation_accepts_a_rising_smooth_maximum_and_keeps_a_
         kept = keep_unsmooth(flagged, VU, V, x, lower, upper, np.array([1e-6, 1e-6]), 1e-3, zero, curvature,
                              geo.start, geo.index, TAIT, TAIT_WATER)
         assert (kept.size == 1) == expect_kept, (expect_kept, kept)
+
+
+@pytest.mark.parametrize("operator, tolerance", [("corrected", 1e-9), ("paper", None)])
+def test_corrected_viscous_operator_is_exact_for_a_quadratic_flow_on_a_perturbed_layout(operator, tolerance):
+    """u = (y^2, x^2): tau is linear, div tau = mu (2, 2). The MLS gradient of a quadratic is
+    exact, so the corrected difference operator must return 2 mu to round-off in the interior;
+    the paper's operator is only consistent on a perturbed layout (its error is reported)."""
+    from sphale_cli.numerics.integrate import Domain, Physics, build_geometry
+    from sphale_cli.numerics.mls import apply_operators
+    from sphale_cli.numerics.viscous import gradient_correction, viscous_rates
+    rng = np.random.default_rng(3)
+    m = 24
+    g = (np.arange(m) + 0.5) / m
+    x = np.column_stack([a.ravel() for a in np.meshgrid(g, g, indexing="ij")])
+    x += rng.uniform(-0.2, 0.2, x.shape) / m
+    V = np.full(len(x), 1.0 / m ** 2)
+    physics = Physics(dim=2, eos_kind=TAIT, eos=TAIT_WATER, lagrangian=False, beta=2.0)
+    geo = build_geometry(x, V, physics, Domain(np.zeros(2), np.zeros(2)))
+    prim = np.column_stack([np.ones(len(x)), x[:, 1] ** 2, x[:, 0] ** 2])
+    grad, _ = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, True)
+    mu = 0.3
+    correction = (gradient_correction(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, V)
+                  if operator == "corrected" else np.zeros((0, 2, 2)))
+    out = np.zeros((len(x), 3))
+    viscous_rates(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, V, prim, grad, mu, False, correction, out)
+    interior = np.all((x > 0.25) & (x < 0.75), axis=1)
+    force = out[interior, 1:] / V[interior, None]
+    error = np.abs(force - 2.0 * mu).max() / (2.0 * mu)
+    if tolerance is not None:
+        assert error < tolerance, error
+    else:
+        assert error > 1e-6, error  # the correction matters on this layout

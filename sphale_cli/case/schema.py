@@ -273,6 +273,9 @@ class Scheme(Section):
     flux: Literal["rusanov"] = Field("rusanov", description="Riemann solver at the midpoints (Rusanov in the moving frame).")
     order: Literal[1, 2, 3] = Field(3, description="Highest reconstruction order: 1 = first-order "
                                     "(parachute), 2 = linear, 3 = quadratic Taylor from the MLS Hessian.")
+    viscous_operator: Literal["paper", "corrected"] = Field(
+        "paper", description="paper: eq. 9, sum_j V_j (Fv_j - Fv_i) . grad W_ij; corrected: the same with "
+        "B_i^-1 grad W_ij, B_i = sum_j V_j grad W_ij (x) (r_j - r_i), exact for linear stress on any layout.")
     mls_support: float = Field(
         4.0, gt=2.0, description="Support radius of the MLS weight (a cubic spline) in particle spacings "
         "V^(1/D); 4 = 2 beta at beta = 2 is the SPH kernel itself (METHOD.md's calibration). 3 is better on "

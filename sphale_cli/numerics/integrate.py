@@ -21,7 +21,7 @@ from .neighbours import find_neighbours
 from .pairs import pair_kernels, scaled_kernels
 from .rates import compute_rates
 from .state import primitives
-from .viscous import add_rows, viscous_rates
+from .viscous import add_rows, gradient_correction, viscous_rates
 
 # Shu-Osher form: y_{k+1} = a0 y_0 + a1 (y_k + dt L(y_k))
 SSPRK3 = ((0.0, 1.0), (0.75, 0.25), (1.0 / 3.0, 2.0 / 3.0))
@@ -37,6 +37,7 @@ class Physics:
     body_force: np.ndarray = field(default_factory=lambda: np.empty(0))
     viscosity: float = 0.0
     mls_factor: float = 1.0  # MLS weight support over the SPH kernel's (1: the kernel itself)
+    corrected_viscous: bool = False  # viscous difference operator with the B^-1 gradient correction
 
 
 @dataclass(frozen=True)
@@ -211,6 +212,8 @@ class Integrator:
         n, nvar = state.VU.shape
         self.viscous = physics.viscosity > 0.0
         self._dVU_viscous = np.zeros((n, nvar)) if self.viscous else None
+        self._no_correction = np.zeros((0, physics.dim, physics.dim))
+        self._correction, self._corrected_for = None, None
         self._dVU = np.zeros((n, nvar))
         self._dV = np.zeros(n)
         self._dx = np.zeros((n, physics.dim))
@@ -284,8 +287,16 @@ class Integrator:
 
         if self.viscous:
             with timer("viscous"):
+                correction = self._no_correction
+                if self.physics.corrected_viscous:
+                    if geo is not self._corrected_for:
+                        self._correction = gradient_correction(geo.start, geo.index, geo.disp, geo.dist, geo.gradw,
+                                                               V_all)
+                        self._corrected_for = geo
+                    correction = self._correction
                 viscous_rates(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, V_all, prim, slopes[0],
-                              self.physics.viscosity, self.physics.eos_kind == STIFFENED, self._dVU_viscous)
+                              self.physics.viscosity, self.physics.eos_kind == STIFFENED, correction,
+                              self._dVU_viscous)
 
         def evaluate(active, phase):
             with timer(phase):

@@ -18,22 +18,67 @@ def _stress(grad, i, a, b, mu):
 
 
 @nb.njit(cache=True, parallel=True)
-def viscous_rates(start, index, disp, dist, gradw, V, prim, grad, mu, energy, out):
-    """out[i] = viscous part of d(V U)_i/dt for the particles with a neighbour list."""
+def gradient_correction(start, index, disp, dist, gradw, V):
+    """B_i^-1 with B_i = sum_j V_j grad W_ij (x) (r_j - r_i): the difference operator with
+    B_i^-1 grad W_ij is exact on linear fields, on any layout (identity where B is singular)."""
     n = start.size - 1
     dim = disp.shape[1]
+    out = np.zeros((n, dim, dim))
+    for i in nb.prange(n):
+        B = np.zeros((dim, dim))
+        for k in range(start[i], start[i + 1]):
+            r = dist[k]
+            if r <= 0.0:
+                continue
+            w = V[index[k]] * gradw[k] / r
+            for c in range(dim):
+                for d in range(dim):
+                    B[c, d] += w * disp[k, c] * disp[k, d]
+        if dim == 1:
+            out[i, 0, 0] = 1.0 / B[0, 0] if B[0, 0] > 0.0 else 1.0
+        else:
+            det = B[0, 0] * B[1, 1] - B[0, 1] * B[1, 0]
+            if abs(det) > 1e-12 * (B[0, 0] * B[0, 0] + B[1, 1] * B[1, 1]):
+                out[i, 0, 0] = B[1, 1] / det
+                out[i, 1, 1] = B[0, 0] / det
+                out[i, 0, 1] = -B[0, 1] / det
+                out[i, 1, 0] = -B[1, 0] / det
+            else:
+                out[i, 0, 0] = 1.0
+                out[i, 1, 1] = 1.0
+    return out
+
+
+@nb.njit(cache=True, parallel=True)
+def viscous_rates(start, index, disp, dist, gradw, V, prim, grad, mu, energy, correction, out):
+    """out[i] = viscous part of d(V U)_i/dt for the particles with a neighbour list.
+
+    correction: per-particle B_i^-1 (gradient_correction) applied to grad W_ij, or an
+    empty array for the paper's operator.
+    """
+    n = start.size - 1
+    dim = disp.shape[1]
+    corrected = correction.shape[0] > 0
     for i in nb.prange(n):
         acc = np.zeros(dim)
         acc_e = 0.0
+        e = np.empty(dim)
         for k in range(start[i], start[i + 1]):
             j = index[k]
             r = dist[k]
             if r <= 0.0:
                 continue
-            w = V[j] * gradw[k] / r  # times disp = V_j grad W_ij
+            w = V[j] * gradw[k] / r  # times e = V_j grad W_ij
+            for b in range(dim):
+                e[b] = disp[k, b]
+            if corrected:
+                for b in range(dim):
+                    e[b] = 0.0
+                    for c in range(dim):
+                        e[b] += correction[i, b, c] * disp[k, c]
             for a in range(dim):
                 for b in range(dim):
-                    acc[a] += w * (_stress(grad, j, a, b, mu) - _stress(grad, i, a, b, mu)) * disp[k, b]
+                    acc[a] += w * (_stress(grad, j, a, b, mu) - _stress(grad, i, a, b, mu)) * e[b]
             if energy:
                 for b in range(dim):
                     work_j = 0.0
@@ -41,7 +86,7 @@ def viscous_rates(start, index, disp, dist, gradw, V, prim, grad, mu, energy, ou
                     for a in range(dim):
                         work_j += _stress(grad, j, a, b, mu) * prim[j, 1 + a]
                         work_i += _stress(grad, i, a, b, mu) * prim[i, 1 + a]
-                    acc_e += w * (work_j - work_i) * disp[k, b]
+                    acc_e += w * (work_j - work_i) * e[b]
         out[i, 0] = 0.0
         for a in range(dim):
             out[i, 1 + a] = V[i] * acc[a]
