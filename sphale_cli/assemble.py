@@ -14,12 +14,16 @@ from .case.schema import (BlastInitial, CartesianParticles, Case, DelaunayPartic
                           RandomParticles, RiemannInitial, TaitEOS, TammannEOS, TaylorGreenInitial, UniformInitial)
 from .layouts import Disc, Rectangle, cartesian, delaunay_barycentres, perturbed, radial
 from .numerics.eos import STIFFENED, TAIT, tait_density
+from .numerics.flux import RUSANOV, RUSANOV_LOW_MACH
 from .numerics.ghosts import Wall
 from .numerics.integrate import Domain, Integrator, Mood, ParticleState, Physics
 from .numerics.state import conservative_from_primitive, primitives
 from .problems.blast import blast_initial, uniform_initial
 from .problems.riemann import riemann_initial
 from .problems.taylor_green import taylor_green_initial
+
+
+FLUXES = {"rusanov": RUSANOV, "rusanov_low_mach": RUSANOV_LOW_MACH}
 
 
 @dataclass
@@ -176,7 +180,8 @@ def assemble(case: Case) -> Simulation:
     physics = Physics(dim=dim, eos_kind=eos_kind, eos=eos, lagrangian=case.frame.kind == "lagrangian",
                       beta=case.scheme.beta, body_force=body_force, viscosity=case.fluid.viscosity,
                       mls_factor=case.scheme.mls_support / (2.0 * case.scheme.beta),
-                      corrected_viscous=case.scheme.viscous_operator == "corrected")
+                      corrected_viscous=case.scheme.viscous_operator == "corrected",
+                      flux_kind=FLUXES[case.scheme.flux], mach_floor=case.scheme.mach_floor)
     mood = Mood(cascade=tuple(case.scheme.order_cascade()), enabled=case.mood.enabled, pad=case.mood.pad,
                 nad=case.mood.nad, delta_abs=case.mood.nad_absolute * nad_scales(case, U, eos_kind, eos),
                 delta_rel=case.mood.nad_relative, smooth_extrema=case.mood.smooth_extrema)

@@ -1023,3 +1023,35 @@ def test_corrected_viscous_operator_is_exact_for_a_quadratic_flow_on_a_perturbed
         assert error < tolerance, error
     else:
         assert error > 1e-6, error  # the correction matters on this layout
+
+
+@pytest.mark.parametrize("dim", [1, 2])
+@pytest.mark.parametrize("kind", [TAIT, STIFFENED], ids=["tait", "stiffened"])
+def test_low_mach_flux_is_consistent_antisymmetric_and_less_dissipative(kind, dim):
+    """Same contract as Rusanov: G(U, U) = H(U).n, antisymmetry under swapping sides; and its
+    momentum dissipation never exceeds Rusanov's (theta <= 1), its density row equals it."""
+    from sphale_cli.numerics.flux import rusanov_low_mach
+    eos = TAIT_WATER if kind == TAIT else TAMMANN_WATER
+    rng = np.random.default_rng(41 + dim + 2 * kind)
+
+    def low_mach(qL, qR, n, wn):
+        out = np.empty(len(qL))
+        rusanov_low_mach(np.asarray(qL, float), np.asarray(qR, float), np.asarray(n, float), float(wn), n.size, kind,
+                         eos, np.empty(len(qL)), np.empty(len(qL)), out, 0.01)
+        return out
+
+    states = list(flux_states(kind, dim, rng, 8))
+    for q in states:
+        for n in unit_normals(dim, rng, 2):
+            expected, U, F = normal_flux_by_hand(q, n, 10.0, kind, eos)
+            scale = np.abs(F) + 10.0 * np.abs(U) + np.abs(expected)
+            assert np.all(np.abs(low_mach(q, q, n, 10.0) - expected) <= 64 * EPS * scale + 1e-300)
+    for qL, qR in zip(states[::2], states[1::2]):
+        for n in unit_normals(dim, rng, 2):
+            g = low_mach(qL, qR, n, 5.0)
+            assert np.all(np.abs(g + low_mach(qR, qL, -n, -5.0)) <= 4 * EPS * (np.abs(g) + 1.0))
+            full = call_rusanov(qL, qR, n, 5.0, kind, eos)
+            central = 0.5 * (call_rusanov(qL, qL, n, 5.0, kind, eos) + call_rusanov(qR, qR, n, 5.0, kind, eos))
+            assert np.isclose(g[0], full[0], rtol=1e-12, atol=1e-12 * abs(full[0]))
+            for v in range(1, 1 + dim):
+                assert abs(g[v] - central[v]) <= abs(full[v] - central[v]) * (1 + 1e-12) + 1e-9 * abs(central[v])

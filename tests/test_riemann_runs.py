@@ -94,3 +94,16 @@ def test_runs_are_admissible_and_logged(reports):
         assert abs(sum(r["dt"] for r in steps) - summary["end_time"]) < 1e-12 * summary["end_time"]
         if order == 1:
             assert summary["mood"]["fallback_particle_steps"] == 0
+
+
+@pytest.mark.parametrize("case_file", ["cases/riemann_r1.toml", "cases/riemann_r1_eulerian.toml",
+                                       "cases/riemann_r2.toml"])
+def test_low_mach_flux_keeps_shocks_clean(tmp_path_factory, case_file, reports):
+    """Gated by MOOD (fallback pairs keep full Rusanov), the low-Mach flux must not be worse than
+    plain Rusanov at a shock: L1 within 2% of it, pressure over/undershoot below 1e-3 of the jump."""
+    _, report = run_and_compare(tmp_path_factory, case_file, "scheme.flux=rusanov_low_mach")
+    key = ("r1" if "r1" in case_file else "r2", "eulerian" if "eulerian" in case_file else "lagrangian", 3)
+    plain = reports[key][1]["errors"]
+    for name, errors in report["errors"].items():
+        assert errors["L1"] <= 1.02 * plain[name]["L1"], (name, errors["L1"], plain[name]["L1"])
+    assert report["errors"]["pressure"]["overshoot"] < 1e-3

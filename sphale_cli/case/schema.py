@@ -270,7 +270,13 @@ class Boundaries(Section):
 class Scheme(Section):
     kernel: Literal["cubic_spline"] = Field("cubic_spline", description="SPH kernel (Monaghan-Lattanzio cubic spline, support 2h).")
     beta: PositiveFloat = Field(2.0, description="h_i = beta V_i^(1/D).")
-    flux: Literal["rusanov"] = Field("rusanov", description="Riemann solver at the midpoints (Rusanov in the moving frame).")
+    flux: Literal["rusanov", "rusanov_low_mach"] = Field(
+        "rusanov", description="Riemann solver at the midpoints. rusanov: the paper's, in the moving frame; "
+        "rusanov_low_mach: momentum dissipation scaled by the local Mach number (S_u = |u.n| + theta c, theta = "
+        "min(1, max(M, mach_floor))) on pairs where both particles keep the top order, full Rusanov on MOOD's "
+        "fallback pairs (MOOD is the shock sensor).")
+    mach_floor: float = Field(0.01, gt=0.0, le=1.0, description="Lower bound of theta for rusanov_low_mach: "
+                              "keeps some dissipation at stagnation points.")
     order: Literal[1, 2, 3] = Field(3, description="Highest reconstruction order: 1 = first-order "
                                     "(parachute), 2 = linear, 3 = quadratic Taylor from the MLS Hessian.")
     viscous_operator: Literal["paper", "corrected"] = Field(

@@ -38,6 +38,8 @@ class Physics:
     viscosity: float = 0.0
     mls_factor: float = 1.0  # MLS weight support over the SPH kernel's (1: the kernel itself)
     corrected_viscous: bool = False  # viscous difference operator with the B^-1 gradient correction
+    flux_kind: int = 0               # flux.RUSANOV or flux.RUSANOV_LOW_MACH
+    mach_floor: float = 0.01
 
 
 @dataclass(frozen=True)
@@ -205,7 +207,8 @@ class Integrator:
         for high, low in zip(mood.cascade, mood.cascade[1:]):
             self.next_order[high] = low
         self.with_hessian = self.top_order >= 3
-        self.physics_tuple = (physics.eos_kind, physics.eos, physics.lagrangian, physics.body_force)
+        self.physics_tuple = (physics.eos_kind, physics.eos, physics.lagrangian, physics.body_force,
+                              physics.flux_kind, physics.mach_floor, self.top_order)
         self.timer = PhaseTimer()
         self.fixed_geometry = (None if physics.lagrangian
                                else build_geometry(state.x, state.V, physics, domain, self.timer, self.walls))

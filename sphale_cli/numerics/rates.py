@@ -11,14 +11,14 @@ Tuples group the arrays (structure of arrays):
   geometry = (start, index, disp, dist, kern, gradw, self_kern)
   fields   = (prim, U, V, p, c)             prim = (rho, u[, p]),  U = (rho, rho u[, rho E])
   slopes   = (grad, hess)                   MLS derivatives of prim
-  physics  = (eos_kind, eos, lagrangian, body_force)
+  physics  = (eos_kind, eos, lagrangian, body_force, flux_kind, mach_floor, top_order)
   rates    = (dVU, dV, dx)
 """
 import numba as nb
 import numpy as np
 
 from .eos import STIFFENED
-from .flux import rusanov
+from .flux import RUSANOV_LOW_MACH, rusanov, rusanov_low_mach
 
 
 @nb.njit(cache=True, inline="always")
@@ -41,7 +41,7 @@ def compute_rates(active, ppd, geometry, fields, slopes, physics, rates):
     start, index, disp, dist, kern, gradw, self_kern = geometry
     prim, U, V, p, c = fields
     grad, hess = slopes
-    eos_kind, eos, lagrangian, body_force = physics
+    eos_kind, eos, lagrangian, body_force, flux_kind, mach_floor, top_order = physics
     dVU, dV, dx = rates
     dim = disp.shape[1]
     nvar = U.shape[1]
@@ -85,7 +85,11 @@ def compute_rates(active, ppd, geometry, fields, slopes, physics, rates):
             if lagrangian:
                 for a in range(dim):
                     wn += 0.5 * (qL[1 + a] + qR[1 + a]) * n[a]
-            rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g)
+            if flux_kind == RUSANOV_LOW_MACH and order >= top_order and order >= 3:
+                # MOOD is the shock sensor: pairs that fell back keep the full dissipation
+                rusanov_low_mach(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g, mach_floor)
+            else:
+                rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g)
             weight = 2.0 * V[j] * gradw[k]
             for v in range(nvar):
                 acc[v] += weight * sign * g[v]
