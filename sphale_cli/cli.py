@@ -191,6 +191,57 @@ def _print_report(report: dict) -> None:
         console.print(f"plot: {report['plot']}", highlight=False)
 
 
+@app.command()
+def convergence(case_path: Path = typer.Argument(..., metavar="CASE", help="Case file (TOML)."),
+                vary: List[str] = typer.Option(..., "--vary", metavar="KEY=V1,V2,...",
+                                               help="A key and its values, one rung each (several --vary zip)."),
+                overrides: Optional[List[str]] = SetOption,
+                output: Optional[Path] = typer.Option(None, "--output", help="Ladder directory "
+                                                      "(default runs/convergence/<case name>)."),
+                metric: Optional[str] = typer.Option(None, "--metric", metavar="VAR.NORM",
+                                                     help="Error plotted (default: the first reported)."),
+                against: Optional[List[Path]] = typer.Option(None, "--against", help="Another convergence.json, "
+                                                             "or a CSV with label, n, wall_s, error, to overlay."),
+                as_json: bool = typer.Option(False, "--json", help="Print the ladder as JSON."),
+                overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing ladder's runs."),
+                quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars.")) -> None:
+    """Run a case at several resolutions (or any key), tabulate errors, observed orders and cost."""
+    from .case import CaseError
+    from .convergence import load_against, parse_vary, run_ladder
+    from .io import RunDirectoryExists, write_summary
+    from .plots import plot_convergence
+    case = _load(case_path, overrides)
+    try:
+        ladders = [parse_vary(v) for v in vary]
+        out = output or Path("runs/convergence") / case.case.name
+        report = run_ladder(case_path, ladders, overrides or [], out, overwrite,
+                            reporter_factory=lambda: RichReporter(console, quiet))
+        columns = list(report["rungs"][0]["errors"])
+        chosen = metric or columns[0]
+        if chosen not in columns:
+            raise CaseError("--metric", [f"{chosen!r} is not reported; have {', '.join(columns)}"])
+        others = [load_against(p, chosen) for p in against or []]
+    except (CaseError, RunDirectoryExists) as error:
+        _fail(str(error))
+    report["metric"] = chosen
+    report["plot"] = str(plot_convergence(out / "convergence.png", report, chosen, others))
+    write_summary(out / "convergence.json", report)
+    if as_json:
+        sys.stdout.write(json.dumps(report, indent=2) + "\n")
+        return
+    table = Table(title=f"convergence of {case.case.name}: {chosen}")
+    for column in ("value", "N", chosen, "order", "solve s", "particle-steps/s"):
+        table.add_column(column, justify="right")
+    for rung in report["rungs"]:
+        order = rung["observed_order"].get(chosen)
+        rate = rung["particle_steps_per_second"]
+        table.add_row(rung["value"], str(rung["particles"]), f"{rung['errors'][chosen]:.4e}",
+                      f"{order:.2f}" if order is not None else "", f"{rung['solve_seconds']:.3g}",
+                      f"{rate:.3g}" if rate else "")
+    console.print(table)
+    console.print(f"all norms and orders: {out / 'convergence.json'}; plot: {report['plot']}", highlight=False)
+
+
 def main() -> None:  # pragma: no cover - console entry point
     app()
 

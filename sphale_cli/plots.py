@@ -137,3 +137,30 @@ def plot_comparison(loaded, report: dict | None = None) -> Path:
     x_fine = np.linspace(lo, hi, 4001)
     ref = reference_profiles(case, x_fine, loaded.time)
     return plot_profiles_1d(path, fields["position"][:, 0], fields, ref, x_fine, title)
+
+
+def plot_convergence(path: Path, report: dict, metric: str, against: list[dict]) -> Path:
+    """Error against particle count and against solve time (work-precision), other ladders overlaid."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_n, ax_t) = plt.subplots(1, 2, figsize=(11, 4.2))
+    rungs = report["rungs"]
+    series = [{"label": Path(report["case"]).stem, "n": [r["particles"] for r in rungs],
+               "wall_s": [r["solve_seconds"] for r in rungs],
+               "error": [abs(r["errors"].get(metric, float("nan"))) for r in rungs]}] + against
+    for s, marker in zip(series, "os^vD<>"):
+        ax_n.loglog(s["n"], s["error"], marker + "-", label=s["label"])
+        ax_t.loglog(s["wall_s"], s["error"], marker + "-", label=s["label"])
+    ax_n.set_xlabel("particles")
+    ax_t.set_xlabel("solve wall time [s]")
+    for ax in (ax_n, ax_t):
+        ax.set_ylabel(metric)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    fig.suptitle(f"convergence of {metric}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -104,3 +104,28 @@ def test_reproduce_writes_a_report_with_figures_and_costs(tmp_path):
     text = report.read_text()
     assert "## riemann_r1" in text and "particle-steps/s" in text and "L1" in text
     assert (tmp_path / "docs" / "validation" / "riemann_r1.png").stat().st_size > 10_000
+
+
+def test_convergence_ladder_reports_orders_costs_and_overlays(tmp_path):
+    external = tmp_path / "external.csv"
+    external.write_text("label,n,wall_s,error\nfirst-order FV,100,0.01,0.013\nfirst-order FV,200,0.02,0.009\n")
+    out = tmp_path / "ladder"
+    result = invoke("convergence", "cases/riemann_r1_eulerian.toml", "--vary", "particles.count=50,100",
+                    "--metric", "pressure.L1", "--output", out, "--against", external, "-q")
+    assert result.exit_code == 0, result.output
+    report = json.loads((out / "convergence.json").read_text())
+    first, second = report["rungs"]
+    assert (first["particles"], second["particles"]) == (50, 100)
+    # shocks converge at first order at best (the error is dominated by the smeared discontinuities)
+    assert 0.5 < second["observed_order"]["pressure.L1"] < 1.5
+    assert second["solve_seconds"] > 0 and second["particle_steps_per_second"] > 0
+    assert (out / "convergence.png").stat().st_size > 10_000
+    again = tmp_path / "ladder2"
+    result = invoke("convergence", "cases/riemann_r1_eulerian.toml", "--vary", "particles.count=50,100",
+                    "--set", "scheme.flux=rusanov_low_mach", "--output", again, "--against", out / "convergence.json",
+                    "--metric", "pressure.L1", "--json", "-q")
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.output)["set"] == ["scheme.flux=rusanov_low_mach"]
+    result = invoke("convergence", "cases/riemann_r1_eulerian.toml", "--vary", "particles.count=50", "-q",
+                    "--output", tmp_path / "bad")
+    assert result.exit_code == 2 and "at least two" in result.output
