@@ -132,3 +132,15 @@ def test_blast_is_stable_symmetric_and_beats_order_one(blasts, layout):
         # symmetry loss must be a minor part of the error against the radial reference; at
         # dx = 2.5 mm the shock spans a few particles (full-resolution figures: closing note of issue 3)
         assert errors["radial_scatter"]["rms"] < 0.3 * errors["L1"], (errors["radial_scatter"], errors["L1"])
+
+
+def test_blast_report_locates_its_error_in_radius(blasts):
+    _, report = blasts["delaunay", 3]
+    profile = report["error_profile"]
+    r = np.array(profile["r"])
+    err = np.array([np.nan if v is None else v for v in profile["density_L1"]])
+    # the rarefaction head is at r = 0.03 m and the shock at 0.066 m at t = 1e-5 s; with the
+    # waves smeared over about four spacings (4 x 2.5 mm) nothing has moved inside 0.015 m or
+    # beyond 0.085 m
+    assert np.nanmax(err[r < 0.015]) < 1e-3 and np.nanmax(err[r > 0.085]) < 1e-3
+    assert np.nanmax(err) > 10 * np.nanmax(err[r > 0.085])

@@ -201,7 +201,26 @@ def compare_profiles(run: LoadedRun) -> dict:
         errors[name] = norms
     normalisation = ("volume-weighted over particles, divided by the reference's range (max - min)"
                      + ("; particles compared at their radius, velocity = radial component" if blast else ""))
-    return {"errors": errors, "normalisation": normalisation}
+    partial = {"errors": errors, "normalisation": normalisation}
+    if blast:
+        partial["error_profile"] = radial_error_profile(x, run.fields, ref, errors)
+    return partial
+
+
+def radial_error_profile(radius: np.ndarray, fields: dict, reference: dict, errors: dict, bins: int = 50) -> dict:
+    """L1 of density and pressure in radial bins (volume-weighted, over the reference range): where the error is."""
+    edges = np.linspace(0.0, float(radius.max()) * (1 + 1e-12), bins + 1)
+    which = np.clip(np.digitize(radius, edges) - 1, 0, bins - 1)
+    profile = {"r": (0.5 * (edges[1:] + edges[:-1])).tolist()}
+    for name in ("density", "pressure"):
+        if name not in errors:
+            continue
+        err = np.abs(fields[name] - reference[name]) * fields["volume"]
+        weight = np.bincount(which, fields["volume"], bins)
+        scale = errors[name]["range"] or 1.0
+        values = np.bincount(which, err, bins) / np.where(weight > 0, weight, 1.0) / scale
+        profile[f"{name}_L1"] = [float(v) if w > 0 else None for v, w in zip(values, weight)]  # None: empty bin
+    return profile
 
 
 def _with_cost(run: LoadedRun, partial: dict) -> dict:
