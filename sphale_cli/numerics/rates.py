@@ -48,6 +48,7 @@ def compute_rates(active, ppd, geometry, fields, slopes, physics, rates):
     nprim = prim.shape[1]
     energy = eos_kind == STIFFENED
     has_force = body_force.size > 0
+    n_fluid = start.size - 1
     for a_i in nb.prange(active.size):
         i = active[a_i]
         d = np.empty(dim)
@@ -85,8 +86,10 @@ def compute_rates(active, ppd, geometry, fields, slopes, physics, rates):
             if lagrangian:
                 for a in range(dim):
                     wn += 0.5 * (qL[1 + a] + qR[1 + a]) * n[a]
-            if flux_kind == RUSANOV_LOW_MACH and order >= top_order and order >= 3:
-                # MOOD is the shock sensor: pairs that fell back keep the full dissipation
+            if flux_kind == RUSANOV_LOW_MACH and order >= top_order and order >= 3 and j < n_fluid:
+                # MOOD is the shock sensor: pairs that fell back keep the full dissipation; so do
+                # wall-ghost pairs, whose dissipation holds the no-slip condition (without it the
+                # wall row slips by 7% of the peak speed in Poiseuille flow)
                 rusanov_low_mach(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g, mach_floor)
             else:
                 rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g)
