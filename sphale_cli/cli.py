@@ -92,9 +92,14 @@ def validate(case_path: Path = typer.Argument(..., metavar="CASE", help="Case fi
 def run(case_path: Path = typer.Argument(..., metavar="CASE", help="Case file (TOML)."),
         overrides: Optional[List[str]] = SetOption,
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace the outputs of an existing run."),
-        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar.")) -> None:
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+        threads: Optional[int] = typer.Option(None, "--threads", min=1,
+                                              help="Threads for the compiled kernels (default: every core).")) -> None:
     """Run a case: snapshots (VTU, HDF5), log.jsonl and summary.json in the output directory."""
     case = _load(case_path, overrides)
+    if threads is not None:
+        import numba
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     from .case import case_to_toml
     from .io import RunDirectoryExists, prepare_run_directory
     run_dir = Path(case.output_directory())
