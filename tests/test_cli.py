@@ -129,3 +129,9 @@ def test_convergence_ladder_reports_orders_costs_and_overlays(tmp_path):
     result = invoke("convergence", "cases/riemann_r1_eulerian.toml", "--vary", "particles.count=50", "-q",
                     "--output", tmp_path / "bad")
     assert result.exit_code == 2 and "at least two" in result.output
+
+
+def test_run_accepts_a_thread_count(tmp_path):
+    result = invoke("run", "cases/riemann_r1.toml", "--threads", "1", "--set", f"output.directory={tmp_path / 'r'}", "-q")
+    assert result.exit_code == 0, result.output
+    assert invoke("run", "cases/riemann_r1.toml", "--threads", "0", "-q").exit_code == 2
