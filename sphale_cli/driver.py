@@ -135,10 +135,10 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
                 break
             tick = time.perf_counter()
             dt = integrator.stable_dt(state, case.time.cfl, case.time.viscous_cfl)
-            if not np.isfinite(dt) or dt <= 0.0:
-                raise Instability(-1, f"time step {dt!r} is not positive and finite")
             dt = min(dt, next_output - t, end - t)
             try:
+                if not np.isfinite(dt) or dt <= 0.0:
+                    raise Instability(-1, f"time step {dt!r} is not positive and finite")
                 new_state, report = integrator.step(state, dt)
             except Instability as error:
                 status, exit_code = "unstable", EXIT_UNSTABLE
