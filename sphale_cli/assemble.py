@@ -39,11 +39,6 @@ class Simulation:
     def n_particles(self) -> int:
         return self.initial.V.size
 
-    def variables(self) -> list[str]:
-        d = self.physics.dim
-        names = ["rho"] + [f"rho_{c}" for c in "uvw"[:d]]
-        return names + (["rho_E"] if self.case.solves_energy else [])
-
     def fields(self, state: ParticleState, order: np.ndarray) -> dict[str, np.ndarray]:
         """The per-particle output fields of a snapshot."""
         U = state.U
