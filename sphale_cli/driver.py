@@ -213,7 +213,8 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
         "mood": {**mood_stats, "enabled": sim.mood.enabled,
                  "mean_fallback_fraction": mood_stats["fallback_particle_steps"] / (n * step) if step else 0.0},
         "memory": {"peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-                   "state_bytes_per_particle": _bytes_per_particle(state)},
+                   "state_bytes_per_particle": _bytes_per_particle(state),
+                   "geometry_bytes_per_particle": integrator.geometry_bytes(state) // n},
     }
     write_summary(run_dir / SUMMARY, summary)
     reporter.finish(summary)

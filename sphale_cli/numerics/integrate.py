@@ -226,6 +226,13 @@ class Integrator:
             return self.fixed_geometry
         return build_geometry(state.x, state.V, self.physics, self.domain, self.timer, self.walls)
 
+    def geometry_bytes(self, state: ParticleState) -> int:
+        """Bytes held by neighbour lists, kernel values and MLS operators (built now if Lagrangian)."""
+        geo = self.geometry(state)
+        arrays = [getattr(geo, f) for f in ("start", "index", "disp", "dist", "kern", "gradw", "self_kern", "grad_w",
+                                            "hess_w", "mls_ok", "h")]
+        return int(sum(a.nbytes for a in arrays))
+
     def ghost_state(self, state: ParticleState) -> dict[str, np.ndarray] | None:
         """Positions and fields of the wall ghosts of this state (None without walls), for output."""
         if not self.walls:
