@@ -5,6 +5,14 @@ from pathlib import Path
 
 import numpy as np
 
+def agg_pyplot():
+    """matplotlib.pyplot on the file-only Agg backend (imported late: most commands never plot)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
 LABELS = {"density": r"$\rho$ [kg/m$^3$]", "velocity": "u [m/s]", "pressure": "p [Pa]",
           "internal_energy": "e [J/kg]"}
 
@@ -12,9 +20,7 @@ LABELS = {"density": r"$\rho$ [kg/m$^3$]", "velocity": "u [m/s]", "pressure": "p
 def plot_profiles_1d(path: Path, x: np.ndarray, fields: dict, reference: dict, x_fine: np.ndarray,
                      title: str) -> Path:
     """Particles as dots over the reference line, one panel per variable (the paper's Figs. 3-4)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = agg_pyplot()
 
     names = [n for n in ("density", "velocity", "pressure", "internal_energy") if n in fields and n in reference]
     cols = 2
@@ -46,9 +52,7 @@ def plot_profiles_1d(path: Path, x: np.ndarray, fields: dict, reference: dict, x
 def plot_blast(path: Path, radius: np.ndarray, positions: np.ndarray, density: np.ndarray, r_fine: np.ndarray,
                reference_density: np.ndarray, title: str) -> Path:
     """Density of every particle against its radius over the reference (paper Fig. 7) and a map (Fig. 6)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = agg_pyplot()
     from matplotlib.tri import Triangulation
 
     fig, (ax_r, ax_map) = plt.subplots(1, 2, figsize=(12, 5))
@@ -73,9 +77,7 @@ def plot_blast(path: Path, radius: np.ndarray, positions: np.ndarray, density: n
 
 def plot_taylor_green(path: Path, report: dict, title: str) -> Path:
     """r(t) and peak speed against eqs. 15-16 (Fig. 11), centre pressure (Fig. 12), p on y = L/2 (Fig. 13)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = agg_pyplot()
 
     series = report["time_series"]
     t = [s["t_star"] for s in series]
@@ -141,9 +143,7 @@ def plot_comparison(loaded, report: dict | None = None) -> Path:
 
 def plot_convergence(path: Path, report: dict, metric: str, against: list[dict]) -> Path:
     """Error against particle count and against solve time (work-precision), other ladders overlaid."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = agg_pyplot()
 
     fig, (ax_n, ax_t) = plt.subplots(1, 2, figsize=(11, 4.2))
     rungs = report["rungs"]

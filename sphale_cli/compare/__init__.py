@@ -31,6 +31,7 @@ from ..case.schema import (BlastInitial, CavityReference, CouetteReference, Exac
 from ..io import RUN_H5, SUMMARY, read_run, read_summary
 from ..reference.exact_riemann import RiemannState, StiffenedGasRiemann, TaitRiemann
 from ..reference.radial_fv import solve_radial_stiffened, solve_radial_tait
+from .norms import weighted_norms
 
 NORMS = ("L1", "L2", "Linf")
 
@@ -145,14 +146,7 @@ def _radial_velocity(fields: dict, case: Case) -> np.ndarray:
 
 
 def error_norms(numeric: np.ndarray, reference: np.ndarray, weights: np.ndarray, value_range: float) -> dict:
-    err = numeric - reference
-    scale = value_range if value_range > 0.0 else 1.0
-    w = weights / weights.sum()
-    return {
-        "L1": float(np.sum(w * np.abs(err)) / scale),
-        "L2": float(np.sqrt(np.sum(w * err * err)) / scale),
-        "Linf": float(np.max(np.abs(err)) / scale),
-    }
+    return weighted_norms(numeric - reference, weights, value_range)
 
 
 def compare_run(run: LoadedRun) -> dict:

@@ -192,9 +192,8 @@ def plot_cavity(path, report: dict, fields: dict, title: str):
     """Three panels: u on x = 0.5 vs y and v on y = 0.5 vs x against Ghia (markers) (Fig. 22), and the
     speed |u|/U with streamlines (Fig. 23) from the particle velocity interpolated linearly onto a
     regular 101 x 101 grid (fields: the final snapshot's "position" and "velocity")."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..plots import agg_pyplot
+    plt = agg_pyplot()
     from pathlib import Path
 
     c = report["centrelines"]

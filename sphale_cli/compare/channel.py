@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..reference.analytic import couette_velocity, poiseuille_peak, poiseuille_velocity
+from .norms import weighted_norms
 
 FLOWS = ("couette", "poiseuille")
 
@@ -128,12 +129,6 @@ def _slip(rows: dict, params: dict) -> dict:
             "top": float((_extrapolate(y[-1], u[-1], y[-2], u[-2], y_top) - top_wall) / peak)}
 
 
-def _norms(error: np.ndarray, weights: np.ndarray, scale: float) -> dict:
-    w = weights / weights.sum()
-    return {"L1": float(np.sum(w * np.abs(error)) / scale), "L2": float(np.sqrt(np.sum(w * error * error)) / scale),
-            "Linf": float(np.max(np.abs(error)) / scale)}
-
-
 def compare_channel(run, flow: str, *, plate_velocity: float | None = None, fx: float | None = None,
                     L: float | None = None, nu: float | None = None, y0: float | None = None) -> dict:
     """Report of a Couette or Poiseuille run (see the module docstring); JSON-serialisable."""
@@ -151,7 +146,7 @@ def compare_channel(run, flow: str, *, plate_velocity: float | None = None, fx: 
         y = f["position"][:, 1]
         u = f["velocity"][:, 0]
         weights = f["volume"] if "volume" in f else np.ones_like(u)
-        norms = _norms(u - analytic_u(params, y, t), weights, peak)
+        norms = weighted_norms(u - analytic_u(params, y, t), weights, peak)
         rows = _rows(y, u, params["y0"], dy, params["L"])
         profiles.append({"time": t, "step": int(getattr(snap, "step", -1)), "y": rows["y"].tolist(),
                          "u": rows["u"].tolist(), "u_spread": rows["u_spread"].tolist(),
@@ -173,9 +168,8 @@ def compare_channel(run, flow: str, *, plate_velocity: float | None = None, fx: 
 def plot_channel(path, report: dict, title: str, max_curves: int = 12):
     """u(y) of the row means (spread as horizontal bars) over the analytic curve, one colour per
     snapshot (paper Figs. 17-18); at most max_curves snapshots, evenly chosen, always the last."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..plots import agg_pyplot
+    plt = agg_pyplot()
     from pathlib import Path
 
     params = report["parameters"]

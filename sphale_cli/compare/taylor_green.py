@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..problems.taylor_green import kinetic_energy_ratio, taylor_green_fields
+from .norms import weighted_norms
 from .sampling import shepard
 
 
@@ -22,12 +23,6 @@ def _reynolds(case) -> float:
 
 def _kinetic(fields) -> float:
     return float(np.sum(fields["volume"] * np.sum(fields["velocity"] ** 2, axis=1)))
-
-
-def _norms(error: np.ndarray, weights: np.ndarray, scale: float) -> dict:
-    w = weights / weights.sum()
-    return {"L1": float(np.sum(w * error) / scale), "L2": float(np.sqrt(np.sum(w * error ** 2)) / scale),
-            "Linf": float(error.max() / scale)}
 
 
 def compare_taylor_green(run) -> dict:
@@ -59,8 +54,8 @@ def compare_taylor_green(run) -> dict:
     p_num = f["pressure"] - np.average(f["pressure"], weights=f["volume"])
     p_ref = pressure - np.average(pressure, weights=f["volume"])
     errors = {
-        "velocity": _norms(speed_error, f["volume"], U0 * decay),
-        "pressure": _norms(np.abs(p_num - p_ref), f["volume"], 0.5 * rho0 * U0 ** 2 * decay ** 2 * 2.0),
+        "velocity": weighted_norms(speed_error, f["volume"], U0 * decay),
+        "pressure": weighted_norms(np.abs(p_num - p_ref), f["volume"], 0.5 * rho0 * U0 ** 2 * decay ** 2 * 2.0),
         "kinetic_energy": {"final": series[-1]["ke_error"], "Linf": max(abs(s["ke_error"]) for s in series)},
         "max_speed": {"final": series[-1]["max_speed_error"], "Linf": max(abs(s["max_speed_error"]) for s in series)},
     }
