@@ -209,6 +209,7 @@ class Integrator:
         self.with_hessian = self.top_order >= 3
         self.physics_tuple = (physics.eos_kind, physics.eos, physics.lagrangian, physics.body_force,
                               physics.flux_kind, physics.mach_floor, self.top_order)
+        self.energy = physics.eos_kind == STIFFENED
         self.timer = PhaseTimer()
         self.fixed_geometry = (None if physics.lagrangian
                                else build_geometry(state.x, state.V, physics, domain, self.timer, self.walls))
@@ -237,12 +238,9 @@ class Integrator:
         """Positions and fields of the wall ghosts of this state (None without walls), for output."""
         if not self.walls:
             return None
-        ghosts = (self.fixed_geometry.ghosts if self.fixed_geometry is not None
-                  else make_ghosts(state.x, list(self.walls),
-                                   2.0 * float(smoothing_length(state.V, self.physics.beta, self.physics.dim).max())))
+        ghosts = self.geometry(state).ghosts
         prim, p, c = primitives(state.U, self.physics.eos_kind, self.physics.eos)
-        prim_all, _, _, p_all, _ = extend_fields(ghosts, prim, state.U, state.V, p, c,
-                                                 self.physics.eos_kind == STIFFENED)
+        prim_all, _, _, p_all, _ = extend_fields(ghosts, prim, state.U, state.V, p, c, self.energy)
         n, d = state.V.size, self.physics.dim
         return {"ghost_position": ghosts.position, "ghost_density": prim_all[n:, 0],
                 "ghost_velocity": prim_all[n:, 1:1 + d], "ghost_pressure": p_all[n:],
@@ -281,8 +279,7 @@ class Integrator:
             prim, p, c = primitives(Uk, self.physics.eos_kind, self.physics.eos)
             V_all = yk.V
             if ghosts is not None:
-                prim, U_all, V_all, p, c = extend_fields(ghosts, prim, Uk, yk.V, p, c,
-                                                         self.physics.eos_kind == STIFFENED)
+                prim, U_all, V_all, p, c = extend_fields(ghosts, prim, Uk, yk.V, p, c, self.energy)
             slopes = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, self.with_hessian)
             if ghosts is not None:
                 slopes = extend_slopes(ghosts, *slopes)
@@ -305,7 +302,7 @@ class Integrator:
                         self._corrected_for = geo
                     correction = self._correction
                 viscous_rates(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, V_all, prim, slopes[0],
-                              self.physics.viscosity, self.physics.eos_kind == STIFFENED, correction,
+                              self.physics.viscosity, self.energy, correction,
                               self._dVU_viscous)
 
         def evaluate(active, phase):
@@ -350,7 +347,7 @@ class Integrator:
         U_all = U
         if ghosts is not None:
             prim, p, c = primitives(U, self.physics.eos_kind, self.physics.eos)
-            _, U_all, _, _, _ = extend_fields(ghosts, prim, U, candidate.V, p, c, self.physics.eos_kind == STIFFENED)
+            _, U_all, _, _, _ = extend_fields(ghosts, prim, U, candidate.V, p, c, self.energy)
         _, curvature = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, U_all, True)
         return keep_unsmooth(flagged, candidate.VU, candidate.V, candidate.x, lower, upper, mood.delta_abs,
                              mood.delta_rel, shift, curvature, geo.start, geo.index,
@@ -364,7 +361,7 @@ class Integrator:
             d = self.physics.dim
             rho_max = float(prim[:, 0].max())
             shift[1:1 + d] = stage_dt * rho_max * np.abs(force)
-            if self.physics.eos_kind == STIFFENED:
+            if self.energy:
                 shift[-1] = stage_dt * float(np.abs(prim[:, 0] * (prim[:, 1:1 + d] @ force)).max())
         return shift
 
