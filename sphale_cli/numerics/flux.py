@@ -59,17 +59,34 @@ RUSANOV_LOW_MACH = 1
 
 
 @nb.njit(cache=True, inline="always")
-def rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out):
-    """Rusanov (local Lax-Friedrichs) in the moving frame: 1/2 (H_L + H_R) . n - 1/2 S (U_R - U_L),
-    S = max(|u_L . n - wn| + c_L, |u_R . n - wn| + c_R). hL, hR are scratch rows."""
+def _local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, low_mach, mach_floor):
+    """1/2 (H_L + H_R) . n - 1/2 S (U_R - U_L) with S = max(|u . n - wn| + c) over both sides; with
+    low_mach the momentum rows use S_u = max |u . n - wn| + theta max c instead."""
     energy = eos_kind == STIFFENED
     pL, cL, eL = closure(qL, dim, eos_kind, eos)
     pR, cR, eR = closure(qR, dim, eos_kind, eos)
     unL = normal_flux(qL, pL, eL, n, wn, dim, energy, hL)
     unR = normal_flux(qR, pR, eR, n, wn, dim, energy, hR)
     speed = max(abs(unL - wn) + cL, abs(unR - wn) + cR)
+    speed_u = speed
+    if low_mach:
+        u2L = 0.0
+        u2R = 0.0
+        for a in range(dim):
+            u2L += qL[1 + a] * qL[1 + a]
+            u2R += qR[1 + a] * qR[1 + a]
+        theta = min(1.0, max(max(np.sqrt(u2L) / cL, np.sqrt(u2R) / cR), mach_floor))
+        speed_u = max(abs(unL - wn), abs(unR - wn)) + theta * max(cL, cR)
     for v in range(out.size):
-        out[v] = 0.5 * (hL[v] + hR[v]) - 0.5 * speed * _jump(qL, eL, qR, eR, dim, energy, v)
+        s = speed_u if 1 <= v <= dim else speed
+        out[v] = 0.5 * (hL[v] + hR[v]) - 0.5 * s * _jump(qL, eL, qR, eR, dim, energy, v)
+
+
+@nb.njit(cache=True, inline="always")
+def rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out):
+    """Rusanov (local Lax-Friedrichs) in the moving frame: 1/2 (H_L + H_R) . n - 1/2 S (U_R - U_L),
+    S = max(|u_L . n - wn| + c_L, |u_R . n - wn| + c_R). hL, hR are scratch rows."""
+    _local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, False, 0.0)
 
 
 @nb.njit(cache=True, inline="always")
@@ -79,20 +96,4 @@ def rusanov_low_mach(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, mach_floor)
     local Mach number of the two states. The density (and energy) rows keep the full S.
     Weakly compressible flow lives at M ~ 0.1, where the full S ~ c dissipates the O(h^3)
     reconstruction jumps of the velocity at the sound speed (the low-Mach accuracy problem)."""
-    energy = eos_kind == STIFFENED
-    pL, cL, eL = closure(qL, dim, eos_kind, eos)
-    pR, cR, eR = closure(qR, dim, eos_kind, eos)
-    unL = normal_flux(qL, pL, eL, n, wn, dim, energy, hL)
-    unR = normal_flux(qR, pR, eR, n, wn, dim, energy, hR)
-    speed = max(abs(unL - wn) + cL, abs(unR - wn) + cR)
-    u2L = 0.0
-    u2R = 0.0
-    for a in range(dim):
-        u2L += qL[1 + a] * qL[1 + a]
-        u2R += qR[1 + a] * qR[1 + a]
-    mach = max(np.sqrt(u2L) / cL, np.sqrt(u2R) / cR)
-    theta = min(1.0, max(mach, mach_floor))
-    speed_u = max(abs(unL - wn), abs(unR - wn)) + theta * max(cL, cR)
-    for v in range(out.size):
-        s = speed_u if 1 <= v <= dim else speed
-        out[v] = 0.5 * (hL[v] + hR[v]) - 0.5 * s * _jump(qL, eL, qR, eR, dim, energy, v)
+    _local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, True, mach_floor)
