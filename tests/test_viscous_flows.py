@@ -165,10 +165,10 @@ def test_walls_without_corners_conserve_mass():
     assert abs(state.VU[:, 0].sum() / mass0 - 1.0) < 1e-13
 
 
-@pytest.mark.xfail(strict=True, reason="known defect: a corner ghost (point reflection) has no mirror partner "
-                   "pair, so mass leaks through box corners (-7e-4 of the mass per second on the 20 x 20 "
-                   "cavity); it keeps the cavity from becoming steady")
 def test_box_corners_conserve_mass():
+    """The mass row of every ghost pair comes from the slip image, which reflects the whole pair onto
+    its partner (ghosts.py): a closed box with a moving lid keeps its mass to round-off. With the
+    no-slip image in the mass row the 20 x 20 cavity lost 7e-4 of its mass per second."""
     case = load_case("cases/ci/cavity_re100.toml", ["particles.count=[20, 20]"])
     sim = assemble(case)
     state, t = sim.initial, 0.0
@@ -177,4 +177,4 @@ def test_box_corners_conserve_mass():
         dt = sim.integrator.stable_dt(state, 0.4, 0.125)
         state, _ = sim.integrator.step(state, dt)
         t += dt
-    assert abs(state.VU[:, 0].sum() / mass0 - 1.0) < 1e-10
+    assert abs(state.VU[:, 0].sum() / mass0 - 1.0) < 1e-13

@@ -8,7 +8,16 @@ wall ghosts and the corner ghost), the vertex taking the mean of the two walls'
 velocities (Szewc et al.): u_C = 4 u_v - (2 u_A - u_F) - (2 u_B - u_F) - u_F = u_F.
 
 A ghost is an affine image of its source: position R r_F (+ shift), velocity
-a + s u_F with s = -1 (wall) or +1 (corner), scalars copied. Its MLS derivatives follow
+a + s u_F with s = -1 (wall) or +1 (corner), scalars copied.
+
+The mass row of a fluid-ghost pair flux is computed from a second, slip image of the
+ghost instead: velocity R u_F (plus the wall's normal velocity), the source's state
+carried over by the reflection itself. The Euler flux is equivariant under that
+reflection, so the pair (i, ghost of j) is the exact mirror of (j, ghost of i) and their
+mass fluxes cancel, through plane walls and through corners alike. With the no-slip
+image they do not: an oblique pair carries rho u_t across the wall wherever the
+tangential velocity differs between the two partners, which drained or filled a closed
+cavity. The momentum rows keep the no-slip image, whose jump holds the wall velocity. Its MLS derivatives follow
 by the chain rule (grad phi_G = s_phi R grad phi_F, Hess_G = s_phi R Hess_F R), so
 reconstruction at a wall pair needs no extra fit. Ghosts are rebuilt from the fluid
 state at every Runge-Kutta stage; their rates are never computed.
@@ -35,6 +44,8 @@ class Ghosts:
     reflect: np.ndarray     # (G, D) +1 / -1 per axis
     offset: np.ndarray      # (G, D) velocity offset a
     sign: np.ndarray        # (G,) velocity sign s
+    slip_offset: np.ndarray  # (G, D) velocity offset of the slip image (the wall's normal velocity, twice)
+    span: np.ndarray        # (G, D) ghost position minus its source's
 
     @property
     def count(self) -> int:
@@ -52,7 +63,10 @@ def make_ghosts(x: np.ndarray, walls: list[Wall], reach: float) -> Ghosts:
         pos[:, w.axis] = 2.0 * w.position - pos[:, w.axis]
         reflect = np.ones((near.size, dim))
         reflect[:, w.axis] = -1.0
-        parts.append((near, pos, reflect, np.tile(2.0 * w.velocity, (near.size, 1)), -np.ones(near.size)))
+        offset = np.tile(2.0 * w.velocity, (near.size, 1))
+        slip_offset = np.zeros_like(offset)
+        slip_offset[:, w.axis] = offset[:, w.axis]
+        parts.append((near, pos, reflect, offset, -np.ones(near.size), slip_offset, pos - x[near]))
     for a, first in enumerate(walls):
         for second in walls[a + 1:]:
             if first.axis == second.axis:
@@ -61,10 +75,11 @@ def make_ghosts(x: np.ndarray, walls: list[Wall], reach: float) -> Ghosts:
             pos = x[near].copy()
             for w in (first, second):
                 pos[:, w.axis] = 2.0 * w.position - pos[:, w.axis]
-            parts.append((near, pos, -np.ones((near.size, dim)), np.zeros((near.size, dim)), np.ones(near.size)))
+            parts.append((near, pos, -np.ones((near.size, dim)), np.zeros((near.size, dim)), np.ones(near.size),
+                          np.zeros((near.size, dim)), pos - x[near]))
     if not parts:
         return Ghosts(np.empty(0, np.int64), np.empty((0, dim)), np.empty((0, dim)), np.empty((0, dim)),
-                      np.empty(0))
+                      np.empty(0), np.empty((0, dim)), np.empty((0, dim)))
     return Ghosts(*(np.concatenate(p) for p in zip(*parts)))
 
 
@@ -84,12 +99,11 @@ def extend_fields(ghosts: Ghosts, prim, U, V, p, c, energy: bool):
             np.concatenate([p, p[src]]), np.concatenate([c, c[src]]))
 
 
-def extend_slopes(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray, n_velocity_start: int = 1):
-    """MLS derivatives of the ghosts by the chain rule through their reflection."""
+def _ghost_slopes(ghosts: Ghosts, grad, hess, velocity_sign, n_velocity_start):
     src = ghosts.source
     dim = ghosts.position.shape[1]
     var_sign = np.ones((src.size, grad.shape[1]))
-    var_sign[:, n_velocity_start:n_velocity_start + dim] = ghosts.sign[:, None]
+    var_sign[:, n_velocity_start:n_velocity_start + dim] = velocity_sign
     grad_g = grad[src] * var_sign[:, :, None] * ghosts.reflect[:, None, :]
     if hess.shape[2] == 0:
         hess_g = hess[src]
@@ -97,4 +111,46 @@ def extend_slopes(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray, n_velocity
         pair = (np.ones((src.size, 1)) if dim == 1 else
                 np.column_stack([np.ones(src.size), ghosts.reflect[:, 0] * ghosts.reflect[:, 1], np.ones(src.size)]))
         hess_g = hess[src] * var_sign[:, :, None] * pair[:, None, :]
+    return grad_g, hess_g
+
+
+def extend_slopes(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray, n_velocity_start: int = 1):
+    """MLS derivatives of the ghosts by the chain rule through their reflection."""
+    grad_g, hess_g = _ghost_slopes(ghosts, grad, hess, ghosts.sign[:, None], n_velocity_start)
     return np.concatenate([grad, grad_g]), np.concatenate([hess, hess_g])
+
+
+def slip_images(ghosts: Ghosts, prim: np.ndarray, grad: np.ndarray, hess: np.ndarray):
+    """Primitives and MLS derivatives of the ghosts' slip images (ghost rows only), from the fluid rows:
+    the velocity is reflected like the position, so the pair flux is a mirror image of its partner's."""
+    src = ghosts.source
+    dim = ghosts.position.shape[1]
+    prim_s = prim[src].copy()
+    prim_s[:, 1:1 + dim] = ghosts.slip_offset + ghosts.reflect * prim[src, 1:1 + dim]
+    grad_s, hess_s = _ghost_slopes(ghosts, grad, hess, ghosts.reflect, 1)
+    return prim_s, grad_s, hess_s
+
+
+def continued_gradients(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray) -> np.ndarray:
+    """Fluid gradients followed by, for each ghost, its source's gradient carried to the ghost's
+    position by the source's Hessian: the stress field continued smoothly through the wall.
+
+    The viscous operator reads these. The mirror image's own gradient (extend_slopes) makes the
+    shear stress even across the wall, so the stress-difference operator saw no stress gradient
+    at the wall: the first rows felt too little viscous force (Poiseuille's wall stress is its
+    largest). Continued linearly, a stress that is linear in the wall distance (Couette,
+    Poiseuille) is exact on the ghosts.
+    """
+    src = ghosts.source
+    dim = ghosts.position.shape[1]
+    grad_g = grad[src].copy()
+    if hess.shape[2] == 0:
+        return np.concatenate([grad, grad_g])
+    h = hess[src]
+    if dim == 1:
+        grad_g[:, :, 0] += h[:, :, 0] * ghosts.span[:, None, 0]
+    else:
+        dx, dy = ghosts.span[:, None, 0], ghosts.span[:, None, 1]
+        grad_g[:, :, 0] += h[:, :, 0] * dx + h[:, :, 1] * dy
+        grad_g[:, :, 1] += h[:, :, 1] * dx + h[:, :, 2] * dy
+    return np.concatenate([grad, grad_g])

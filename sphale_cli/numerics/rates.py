@@ -11,6 +11,8 @@ Tuples group the arrays (structure of arrays):
   geometry = (start, index, disp, dist, kern, gradw, self_kern)
   fields   = (prim, U, V, p, c)             prim = (rho, u[, p]),  U = (rho, rho u[, rho E])
   slopes   = (grad, hess)                   MLS derivatives of prim
+  slip     = (prim, grad, hess)             slip images of the wall ghosts (ghost rows only; empty
+                                            without walls), read for the mass row of ghost pairs
   physics  = (eos_kind, eos, lagrangian, body_force, flux_kind, mach_floor, top_order)
   rates    = (dVU, dV, dx)
 """
@@ -37,10 +39,12 @@ def _reconstruct(prim, grad, hess, side, var, d, dim, order):
 
 
 @nb.njit(cache=True, parallel=True)
-def compute_rates(active, ppd, geometry, fields, slopes, physics, rates):
+def compute_rates(active, ppd, geometry, fields, slopes, slip, physics, rates):
     start, index, disp, dist, kern, gradw, self_kern = geometry
     prim, U, V, p, c = fields
     grad, hess = slopes
+    prim_slip, grad_slip, hess_slip = slip
+    has_slip = prim_slip.shape[0] > 0
     eos_kind, eos, lagrangian, body_force, flux_kind, mach_floor, top_order = physics
     dVU, dV, dx = rates
     dim = disp.shape[1]
@@ -56,6 +60,7 @@ def compute_rates(active, ppd, geometry, fields, slopes, physics, rates):
         qL = np.empty(nprim)
         qR = np.empty(nprim)
         g = np.empty(nvar)
+        g_slip = np.empty(nvar)
         hL = np.empty(nvar)
         hR = np.empty(nvar)
         acc = np.zeros(nvar)         # sum_j 2 V_j |grad W| (G . n_ij)
@@ -93,6 +98,13 @@ def compute_rates(active, ppd, geometry, fields, slopes, physics, rates):
                 rusanov_low_mach(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g, mach_floor)
             else:
                 rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g)
+            if has_slip and j >= n_fluid:
+                # mass through the wall from the slip image (ghosts.py): exactly antisymmetric with
+                # the mirror pair, so no mass crosses a wall or a corner
+                for v in range(nprim):
+                    qR[v] = _reconstruct(prim_slip, grad_slip, hess_slip, j - n_fluid, v, d, dim, order)
+                rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g_slip)
+                g[0] = g_slip[0]
             weight = 2.0 * V[j] * gradw[k]
             for v in range(nvar):
                 acc[v] += weight * sign * g[v]
