@@ -1025,6 +1025,93 @@ def test_corrected_viscous_operator_is_exact_for_a_quadratic_flow_on_a_perturbed
         assert error > 1e-6, error  # the correction matters on this layout
 
 
+def _hessian_viscous_force(x, V, prim, periodic=None, energy=False):
+    """Per-particle Hessian-operator viscous rows (mu = 1) over V, with the geometry it used."""
+    from sphale_cli.numerics.integrate import build_geometry
+    from sphale_cli.numerics.viscous import HESSIAN, hessian_viscous_rates
+    dim = x.shape[1]
+    physics = Physics(dim=dim, eos_kind=TAIT, eos=TAIT_WATER, lagrangian=False, beta=2.0, viscosity=1.0,
+                      viscous_operator=HESSIAN)
+    period = np.zeros(dim) if periodic is None else np.full(dim, periodic)
+    geo = build_geometry(x, V, physics, Domain(np.zeros(dim), period))
+    grad, _ = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, True)
+    _, hess = apply_operators(geo.start, geo.index, geo.grad_w, geo.viscous_hess_w,
+                              np.ascontiguousarray(prim[:, 1:1 + dim]), True)
+    out = np.zeros((len(x), prim.shape[1]))
+    hessian_viscous_rates(V, prim, grad, hess, 1.0, energy, out)
+    return out / V[:, None]
+
+
+def _perturbed_square(m, seed):
+    g = (np.arange(m) + 0.5) / m
+    x = np.column_stack([a.ravel() for a in np.meshgrid(g, g, indexing="ij")])
+    x += np.random.default_rng(seed).uniform(-0.2, 0.2, x.shape) / m
+    return x, np.full(len(x), 1.0 / m ** 2)
+
+
+def test_hessian_viscous_operator_is_exact_for_a_quartic_flow_on_a_perturbed_layout():
+    """u = (x^4 + x y^3, y^4 - x^2 y^2): the quartic MLS fit reproduces it, so
+    mu (lap u + grad div u) must come out exact (round-off of a 15 x 15 fit) in the interior."""
+    x, V = _perturbed_square(24, 5)
+    X, Y = x[:, 0], x[:, 1]
+    prim = np.column_stack([np.ones(len(x)), X ** 4 + X * Y ** 3, Y ** 4 - X ** 2 * Y ** 2])
+    # lap u = (12x^2 + 6xy, 12y^2 - 2y^2 - 2x^2); div u = 4x^3 + y^3 + 4y^3 - 2x^2 y
+    lap = np.column_stack([12 * X ** 2 + 6 * X * Y, 10 * Y ** 2 - 2 * X ** 2])
+    grad_div = np.column_stack([12 * X ** 2 - 4 * X * Y, 15 * Y ** 2 - 2 * X ** 2])
+    force = _hessian_viscous_force(x, V, prim)[:, 1:]
+    interior = np.all((x > 0.25) & (x < 0.75), axis=1)
+    exact = (lap + grad_div)[interior]
+    assert np.abs(force[interior] - exact).max() / np.abs(exact).max() < 1e-8
+
+
+def test_hessian_viscous_operator_energy_row_is_div_of_tau_dot_u():
+    """u quadratic: gradient and Hessian exact, so the energy row div(tau . u) is exact too."""
+    x, V = _perturbed_square(20, 7)
+    X, Y = x[:, 0], x[:, 1]
+    u, v = X * Y + 0.5 * Y ** 2, X ** 2 - X * Y
+    prim = np.column_stack([np.ones(len(x)), u, v, np.ones(len(x))])
+    force = _hessian_viscous_force(x, V, prim, energy=True)
+    ux, uy, vx, vy = Y, X + Y, 2 * X - Y, -X
+    txx, txy, tyy = 2 * ux, uy + vx, 2 * vy
+    # div(tau . u) = d/dx (txx u + txy v) + d/dy (txy u + tyy v), with tau linear
+    dtxx_dx, dtxy_dx, dtxy_dy, dtyy_dy = 0.0, 3.0, 0.0, 0.0
+    power = (dtxx_dx * u + txx * ux + dtxy_dx * v + txy * vx) + (dtxy_dy * u + txy * uy + dtyy_dy * v + tyy * vy)
+    interior = np.all((x > 0.25) & (x < 0.75), axis=1)
+    assert np.abs(force[interior, 3] - power[interior]).max() / np.abs(power[interior]).max() < 1e-8
+
+
+def test_hessian_viscous_operator_converges_at_fourth_order_where_eq9_is_second():
+    """Dissipation rate of a Taylor-Green mode, sum_i u_i . (div tau)_i, on periodic lattices:
+    the relative error of eq. 9 falls as dx^2 (3.8% at dx = 1/50, the under-dissipation the
+    low-Mach flux uncovers), the quartic Hessian's as dx^4. Momentum sums to zero: the weights of
+    a uniform lattice are even."""
+    from sphale_cli.numerics.viscous import viscous_rates
+    from sphale_cli.numerics.integrate import build_geometry
+    k = 2.0 * np.pi
+    errors = {"hessian": [], "paper": []}
+    for m in (25, 50):
+        g = (np.arange(m) + 0.5) / m
+        x = np.column_stack([a.ravel() for a in np.meshgrid(g, g, indexing="ij")])
+        V = np.full(len(x), 1.0 / m ** 2)
+        u = np.column_stack([np.sin(k * x[:, 0]) * np.cos(k * x[:, 1]), -np.cos(k * x[:, 0]) * np.sin(k * x[:, 1])])
+        prim = np.column_stack([np.ones(len(x)), u])
+        exact = -2.0 * k ** 2 * (u * u).sum()
+        force = _hessian_viscous_force(x, V, prim, periodic=1.0)[:, 1:]
+        assert np.abs(force.sum(axis=0)).max() < 1e-9 * np.abs(force).max() * len(x)
+        errors["hessian"].append(abs((force * u).sum() / exact - 1.0))
+        physics = Physics(dim=2, eos_kind=TAIT, eos=TAIT_WATER, lagrangian=False, beta=2.0)
+        geo = build_geometry(x, V, physics, Domain(np.zeros(2), np.ones(2)))
+        grad, _ = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, True)
+        out = np.zeros((len(x), 3))
+        viscous_rates(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, V, prim, grad, 1.0, False,
+                      np.zeros((0, 2, 2)), out)
+        errors["paper"].append(abs((out[:, 1:] / V[:, None] * u).sum() / exact - 1.0))
+    order = {name: math.log2(e[0] / e[1]) for name, e in errors.items()}
+    assert order["hessian"] > 3.5, (order, errors)
+    assert 1.7 < order["paper"] < 2.3, (order, errors)
+    assert errors["hessian"][1] < 1e-3 < errors["paper"][1]
+
+
 @pytest.mark.parametrize("dim", [1, 2])
 @pytest.mark.parametrize("kind", [TAIT, STIFFENED], ids=["tait", "stiffened"])
 def test_low_mach_flux_is_consistent_antisymmetric_and_less_dissipative(kind, dim):

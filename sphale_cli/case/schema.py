@@ -279,9 +279,12 @@ class Scheme(Section):
                               "keeps some dissipation at stagnation points.")
     order: Literal[1, 2, 3] = Field(3, description="Highest reconstruction order: 1 = first-order "
                                     "(parachute), 2 = linear, 3 = quadratic Taylor from the MLS Hessian.")
-    viscous_operator: Literal["paper", "corrected"] = Field(
+    viscous_operator: Literal["paper", "corrected", "hessian"] = Field(
         "paper", description="paper: eq. 9, sum_j V_j (Fv_j - Fv_i) . grad W_ij; corrected: the same with "
-        "B_i^-1 grad W_ij, B_i = sum_j V_j grad W_ij (x) (r_j - r_i), exact for linear stress on any layout.")
+        "B_i^-1 grad W_ij, B_i = sum_j V_j grad W_ij (x) (r_j - r_i), exact for linear stress on any layout; "
+        "hessian: mu (lap u + grad div u) from a quartic MLS fit's Hessian, exact on quartic velocity fields "
+        "and fourth order on a uniform lattice, but a pair exchange no longer (momentum is conserved where "
+        "the layout is symmetric).")
     mls_support: float = Field(
         4.0, gt=2.0, description="Support radius of the MLS weight (a cubic spline) in particle spacings "
         "V^(1/D); 4 = 2 beta at beta = 2 is the SPH kernel itself (METHOD.md's calibration). 3 is better on "

@@ -14,14 +14,14 @@ import numba as nb
 import numpy as np
 
 from .eos import STIFFENED
-from .ghosts import Ghosts, Wall, extend_fields, extend_slopes, make_ghosts
+from .ghosts import Ghosts, Wall, continued_gradients, extend_fields, extend_slopes, make_ghosts, slip_images
 from .mls import apply_operators, build_operators
 from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, keep_unsmooth, local_bounds, neighbourhood
 from .neighbours import find_neighbours
 from .pairs import pair_kernels, scaled_kernels
 from .rates import compute_rates
 from .state import primitives
-from .viscous import add_rows, gradient_correction, viscous_rates
+from .viscous import CORRECTED, HESSIAN, PAPER, add_rows, gradient_correction, hessian_viscous_rates, viscous_rates
 
 # Shu-Osher form: y_{k+1} = a0 y_0 + a1 (y_k + dt L(y_k))
 SSPRK3 = ((0.0, 1.0), (0.75, 0.25), (1.0 / 3.0, 2.0 / 3.0))
@@ -37,7 +37,7 @@ class Physics:
     body_force: np.ndarray = field(default_factory=lambda: np.empty(0))
     viscosity: float = 0.0
     mls_factor: float = 1.0  # MLS weight support over the SPH kernel's (1: the kernel itself)
-    corrected_viscous: bool = False  # viscous difference operator with the B^-1 gradient correction
+    viscous_operator: str = PAPER    # viscous.PAPER (eq. 9), CORRECTED (B^-1 grad W) or HESSIAN (quartic MLS)
     flux_kind: int = 0               # flux.RUSANOV or flux.RUSANOV_LOW_MACH
     mach_floor: float = 0.01
 
@@ -103,6 +103,7 @@ class Geometry:
     mls_ok: np.ndarray
     h: np.ndarray
     ghosts: Ghosts | None = None
+    viscous_hess_w: np.ndarray | None = None  # quartic-fit Hessian weights (the Hessian viscous operator only)
 
     def as_tuple(self):
         return (self.start, self.index, self.disp, self.dist, self.kern, self.gradw, self.self_kern)
@@ -148,8 +149,14 @@ def build_geometry(x: np.ndarray, V: np.ndarray, physics: Physics, domain: Domai
         weight, self_weight = kern, self_kern
         if physics.mls_factor != 1.0:
             weight, self_weight = scaled_kernels(start, index, dist, h, physics.mls_factor, physics.dim)
-        grad_w, hess_w, ok = build_operators(start, disp, weight, self_weight, h)
-    return Geometry(start, index, disp, dist, kern, gradw, self_kern, grad_w, hess_w, ok, h, ghosts)
+        grad_w, hess_w, ok = build_operators(start, disp, weight, self_weight, h, 2)
+        viscous_hess_w = None
+        if physics.viscosity > 0.0 and physics.viscous_operator == HESSIAN:
+            # the kernel-wide weight: 15 unknowns want every neighbour; a singular quartic fit keeps the quadratic's
+            _, viscous_hess_w, quartic_ok = build_operators(start, disp, kern, self_kern, h, 4)
+            keep = np.repeat(~quartic_ok, np.diff(start))
+            viscous_hess_w[keep] = hess_w[keep]
+    return Geometry(start, index, disp, dist, kern, gradw, self_kern, grad_w, hess_w, ok, h, ghosts, viscous_hess_w)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -217,6 +224,10 @@ class Integrator:
         self.viscous = physics.viscosity > 0.0
         self._dVU_viscous = np.zeros((n, nvar)) if self.viscous else None
         self._no_correction = np.zeros((0, physics.dim, physics.dim))
+        nprim = physics.dim + 1 + (1 if self.energy else 0)
+        hess_terms = (1 if physics.dim == 1 else 3) if self.with_hessian else 0
+        self._no_slip_images = (np.zeros((0, nprim)), np.zeros((0, nprim, physics.dim)),
+                                np.zeros((0, nprim, hess_terms)))
         self._correction, self._corrected_for = None, None
         self._dVU = np.zeros((n, nvar))
         self._dV = np.zeros(n)
@@ -231,7 +242,7 @@ class Integrator:
         """Bytes held by neighbour lists, kernel values and MLS operators (built now if Lagrangian)."""
         geo = self.geometry(state)
         arrays = [getattr(geo, f) for f in ("start", "index", "disp", "dist", "kern", "gradw", "self_kern", "grad_w",
-                                            "hess_w", "mls_ok", "h")]
+                                            "hess_w", "mls_ok", "h", "viscous_hess_w") if getattr(geo, f) is not None]
         return int(sum(a.nbytes for a in arrays))
 
     def ghost_state(self, state: ParticleState) -> dict[str, np.ndarray] | None:
@@ -281,7 +292,12 @@ class Integrator:
             if ghosts is not None:
                 prim, U_all, V_all, p, c = extend_fields(ghosts, prim, Uk, yk.V, p, c, self.energy)
             slopes = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, self.with_hessian)
+            slip = self._no_slip_images
+            viscous_grad = slopes[0]
             if ghosts is not None:
+                slip = slip_images(ghosts, prim, *slopes)
+                if self.viscous and self.physics.viscous_operator != HESSIAN:
+                    viscous_grad = continued_gradients(ghosts, *slopes)
                 slopes = extend_slopes(ghosts, *slopes)
         ppd = np.where(geo.mls_ok, self.top_order, self.lowest_order).astype(np.int8)
         if ghosts is not None:
@@ -295,19 +311,26 @@ class Integrator:
         if self.viscous:
             with timer("viscous"):
                 correction = self._no_correction
-                if self.physics.corrected_viscous:
+                if self.physics.viscous_operator == HESSIAN:
+                    d = self.physics.dim
+                    velocity = np.ascontiguousarray(prim[:, 1:1 + d])
+                    _, velocity_hessian = apply_operators(geo.start, geo.index, geo.grad_w, geo.viscous_hess_w,
+                                                          velocity, True)
+                    hessian_viscous_rates(yk.V, prim, slopes[0], velocity_hessian, self.physics.viscosity,
+                                          self.energy, self._dVU_viscous)
+                elif self.physics.viscous_operator == CORRECTED:
                     if geo is not self._corrected_for:
                         self._correction = gradient_correction(geo.start, geo.index, geo.disp, geo.dist, geo.gradw,
                                                                V_all)
                         self._corrected_for = geo
                     correction = self._correction
-                viscous_rates(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, V_all, prim, slopes[0],
-                              self.physics.viscosity, self.energy, correction,
-                              self._dVU_viscous)
+                if self.physics.viscous_operator != HESSIAN:
+                    viscous_rates(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, V_all, prim, viscous_grad,
+                                  self.physics.viscosity, self.energy, correction, self._dVU_viscous)
 
         def evaluate(active, phase):
             with timer(phase):
-                compute_rates(active, ppd, geo.as_tuple(), fields, slopes, self.physics_tuple, rates)
+                compute_rates(active, ppd, geo.as_tuple(), fields, slopes, slip, self.physics_tuple, rates)
                 if self.viscous:
                     add_rows(active, self._dVU, self._dVU_viscous)
                 _combine(active, a0, a1, dt, self.physics.lagrangian, y0.x, y0.V, y0.VU, yk.x, yk.V, yk.VU,

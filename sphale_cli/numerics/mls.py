@@ -1,4 +1,4 @@
-"""Moving-least-squares derivative operators with a quadratic basis.
+"""Moving-least-squares derivative operators with a quadratic (or quartic) basis.
 
 At particle i the field is fitted, in the weighted least-squares sense over i and its
 neighbours, by a quadratic polynomial in s = (r - r_i)/h_i (1D: 3 terms, 2D: 6). Its
@@ -7,13 +7,20 @@ as per-neighbour weights: ``grad_i phi = sum_k G[k] (phi_j - phi_i)`` and likewi
 the Hessian (1D: [xx]; 2D: [xx, xy, yy]). Differences with phi_i are exact because the
 fit reproduces constants. Weights depend on positions only: the Eulerian frame builds
 them once.
+
+The quartic basis (1D: 5 terms, 2D: 15) serves the Hessian viscous operator only: its
+Hessian is exact on quartic fields, where the quadratic fit's is off by O(h^2) times the
+fourth derivatives, which is what made the viscous dissipation of a Taylor-Green mode
+1.6% too weak at dx = 1/50.
 """
 import numba as nb
 import numpy as np
 
 
 @nb.njit(cache=True, inline="always")
-def n_basis(dim):
+def n_basis(dim, degree=2):
+    if degree == 4:
+        return 5 if dim == 1 else 15
     return 3 if dim == 1 else 6
 
 
@@ -34,6 +41,18 @@ def _basis(s, dim, out):
         out[3] = 0.5 * s[0] * s[0]
         out[4] = s[0] * s[1]
         out[5] = 0.5 * s[1] * s[1]
+    if out.size > n_basis(dim):  # quartic: the cubic and quartic monomials after the quadratic ones
+        x = s[0]
+        if dim == 1:
+            out[3] = x * x * x
+            out[4] = x * x * x * x
+        else:
+            y = s[1]
+            m = 6
+            for total in (3, 4):
+                for py in range(total + 1):
+                    out[m] = x ** (total - py) * y ** py
+                    m += 1
 
 
 @nb.njit(cache=True)
@@ -72,11 +91,12 @@ def _invert_spd(a, out):
 
 
 @nb.njit(cache=True, parallel=True)
-def build_operators(start, disp, weight, self_weight, h):
-    """Per-neighbour gradient (nnz x D) and Hessian (nnz x nH) weights; ok[i] False where the fit is singular."""
+def build_operators(start, disp, weight, self_weight, h, degree=2):
+    """Per-neighbour gradient (nnz x D) and Hessian (nnz x nH) weights of the degree-2 (or 4) fit;
+    ok[i] False where the fit is singular."""
     n = start.size - 1
     dim = disp.shape[1]
-    nb_ = n_basis(dim)
+    nb_ = n_basis(dim, degree)
     nh = n_hessian(dim)
     grad = np.zeros((disp.shape[0], dim))
     hess = np.zeros((disp.shape[0], nh))

@@ -7,6 +7,13 @@ with Fv = tau = mu (grad u + grad u^T) in the momentum rows and tau . u in the e
 (stiffened gas only; no heat conduction). Independent of the reconstruction order, so it
 is computed once per Runge-Kutta stage, never inside the MOOD loop, and never at all
 in an inviscid scene.
+
+Beside it, the Hessian operator: div tau = mu (lap u + grad div u) per particle, from the
+Hessian of a quartic MLS fit (mls.py), in the energy row div(tau . u) = (div tau) . u +
+tau : grad u. Exact on quartic velocity fields; fourth order on a uniform lattice, where
+eq. 9 is second order (Taylor-Green mode at dx = 1/50: dissipation rate off by 1e-4
+instead of 3.8%). It is not a pair exchange, so momentum is conserved only where the
+weights are symmetric (a uniform periodic lattice); eq. 9 conserves it on any layout.
 """
 import numba as nb
 import numpy as np
@@ -92,6 +99,36 @@ def viscous_rates(start, index, disp, dist, gradw, V, prim, grad, mu, energy, co
             out[i, 1 + a] = V[i] * acc[a]
         if energy:
             out[i, dim + 1] = V[i] * acc_e
+
+
+PAPER = "paper"
+CORRECTED = "corrected"
+HESSIAN = "hessian"
+OPERATORS = (PAPER, CORRECTED, HESSIAN)
+
+
+@nb.njit(cache=True, parallel=True)
+def hessian_viscous_rates(V, prim, grad, velocity_hessian, mu, energy, out):
+    """out[i] = V_i (0, div tau_i[, div(tau . u)_i]) from the velocity gradient (grad of prim) and the
+    velocity Hessian (columns u_0..u_{D-1}; 2D components xx, xy, yy, so d_a d_b sits at a + b)."""
+    n = out.shape[0]
+    dim = grad.shape[2]
+    for i in nb.prange(n):
+        power = 0.0
+        for a in range(dim):
+            force = 0.0
+            for b in range(dim):
+                force += velocity_hessian[i, a, 2 * b if dim > 1 else 0]
+                force += velocity_hessian[i, b, a + b if dim > 1 else 0]
+            force *= mu
+            out[i, 1 + a] = V[i] * force
+            if energy:
+                power += force * prim[i, 1 + a]
+                for b in range(dim):
+                    power += _stress(grad, i, a, b, mu) * grad[i, 1 + a, b]
+        out[i, 0] = 0.0
+        if energy:
+            out[i, dim + 1] = V[i] * power
 
 
 @nb.njit(cache=True, parallel=True)
