@@ -100,7 +100,7 @@ def observed_orders(rungs: list[Rung], dimension: int) -> list[dict[str, float |
         row = {}
         for name, value in current.errors.items():
             before = previous.errors.get(name)
-            ok = before and value and ratio != 1.0 and before > 0 and value > 0
+            ok = bool(before) and bool(value) and ratio != 1.0  # signed errors: the order of |e|
             row[name] = math.log(abs(before) / abs(value)) / math.log(ratio) if ok else None
         orders.append(row)
     return orders

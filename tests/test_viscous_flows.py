@@ -30,21 +30,26 @@ def taylor_green(tmp_path_factory):
     return {dx: run_case(tmp, TG, f"particles.spacing={dx}", "output.every=0.25")[1] for dx in (0.04, 0.02)}
 
 
-def test_taylor_green_velocity_error_converges_at_second_order(taylor_green):
+def test_taylor_green_velocity_error_converges_at_better_than_second_order(taylor_green):
+    """Measured (sphale convergence cases/taylor_green_re100.toml --vary particles.spacing=0.04,0.02,0.01
+    --set time.end=1.0): velocity L2 2.63e-2, 2.76e-3, 2.94e-4, orders 3.25 and 3.23, with the
+    fourth-order viscous operator and the low-Mach flux; the paper's scheme gave 2.6 on the first
+    rung. 2.5 is the target the scheme is held to."""
     coarse = taylor_green[0.04]["errors"]["velocity"]["L2"]
     fine = taylor_green[0.02]["errors"]["velocity"]["L2"]
     order = math.log(coarse / fine) / math.log(2.0)
-    assert order >= 2.0, (coarse, fine, order)
+    assert order >= 2.5, (coarse, fine, order)
 
 
 def test_taylor_green_kinetic_energy_within_its_discretisation_error(taylor_green):
-    """benchmarks/study_taylor_green.py (default MLS support 3 dx): KE error -99.7% at dx = 1/25,
-    -9.3% at 1/50, -0.31% at 1/100, so at 1/50 the discretisation error is about 10%; the
-    scheme only ever loses energy (Rusanov dissipation), never gains it."""
+    """The same ladder's kinetic-energy error at t* = 1: -7.3% at dx = 1/25, -0.78% at 1/50,
+    +0.074% at 1/100 (the paper's scheme: -30% and -3.4%). At 1/50 the scheme must stay within
+    the 1% the case is judged on at every snapshot, and may gain no more energy than the finer
+    rung's measured +0.07% (the sign flips between 1/50 and 1/100): 0.1%."""
     series = taylor_green[0.02]["time_series"]
     for row in series:
-        assert -0.12 <= row["ke_error"] <= 1e-6, row
-        assert row["max_speed"] <= row["max_speed_exact"] * (1 + 1e-6), row
+        assert -0.01 <= row["ke_error"] <= 1e-3, row
+        assert row["max_speed"] <= row["max_speed_exact"] * (1 + 1e-3), row
     assert series[-1]["t_star"] == pytest.approx(1.0)
 
 
@@ -53,7 +58,7 @@ def test_taylor_green_order_holds_to_dx_100(tmp_path, taylor_green):
     _, report = run_case(tmp_path, TG, "particles.spacing=0.01", "output.every=0.5")
     fine = report["errors"]["velocity"]["L2"]
     order = math.log(taylor_green[0.02]["errors"]["velocity"]["L2"] / fine) / math.log(2.0)
-    assert order >= 2.0, order
+    assert order >= 2.5, order  # measured 3.23
 
 
 @pytest.mark.parametrize("flow", ["couette", "poiseuille"])
@@ -93,6 +98,20 @@ def test_cavity_spins_up_its_primary_vortex_without_blowing_up(tmp_path):
     v_right = np.interp(0.75, lines["x"], lines["v"])
     assert u_mid < 0.0 < v_left and v_right < 0.0, (u_mid, v_left, v_right)
     assert np.abs(final["velocity"]).max() < 1.5  # the lid moves at 1
+
+
+def test_cavity_reaches_a_steady_state_that_matches_ghia(tmp_path):
+    """The shipped test-sized cavity at 20 x 20 must stop on its own steady-state test (1e-4 /s)
+    with its mass intact. Its centreline error against Ghia is bounded by what it measured at
+    30 x 30 (RMS 8.1e-3 / 6.9e-3) scaled by the second-order ratio (30/20)^2 = 2.25, with the
+    3.5e-2 / 2.8e-2 the paper's scheme reaches at 30 x 30 well outside."""
+    result, report = run_case(tmp_path, "cases/ci/cavity_re100.toml", "particles.count=[20, 20]", "output.every=60.0")
+    assert result.status == "steady", result.message
+    fields = load_run(result.run_dir).fields
+    assert all(np.all(np.isfinite(v)) for v in fields.values())
+    errors = report["errors"]
+    assert errors["u_centreline"]["rms"] < 2.25 * 8.1e-3, errors
+    assert errors["v_centreline"]["rms"] < 2.25 * 6.9e-3, errors
 
 
 def test_antisymmetric_ghosts_carry_a_linear_shear_through_the_wall():
@@ -178,3 +197,35 @@ def test_box_corners_conserve_mass():
         state, _ = sim.integrator.step(state, dt)
         t += dt
     assert abs(state.VU[:, 0].sum() / mass0 - 1.0) < 1e-13
+
+
+@pytest.mark.parametrize("extrapolation, operator, bound", [
+    ("quadratic", "hessian", 1e-9),    # exact: the smooth continuation and the quartic Hessian
+    ("linear", "hessian", None),       # the kink of eq. 19's mirror: the residual the bend removes
+])
+def test_the_exact_poiseuille_profile_is_a_discrete_steady_state(extrapolation, operator, bound):
+    """u = f y (L - y) / (2 nu) balances the body force exactly. With the quadratic wall extrapolation
+    the ghosts continue it smoothly and the quartic Hessian is exact on it, so every rate vanishes
+    to round-off once the bend (one stage late, a contracting fixed-point iteration) has converged on
+    the profile's curvature; with eq. 19's mirror the wall rows keep a residual of the order of the
+    body force."""
+    case = load_case("cases/ci/poiseuille_re10.toml", [f"scheme.wall_extrapolation='{extrapolation}'",
+                                                       f"scheme.viscous_operator='{operator}'"])
+    sim = assemble(case)
+    y = sim.initial.x[:, 1]
+    force, nu = case.fluid.body_force[0], case.fluid.viscosity
+
+    def exact():
+        state = sim.initial.copy()
+        state.VU[:, 1] = state.VU[:, 0] * force * y * (1.0 - y) / (2.0 * nu)
+        return state
+
+    dt = 1e-6
+    for _ in range(60):  # the bend converges on the profile's curvature (about 0.9 per stage)
+        sim.integrator.step(exact(), dt)
+    state, _ = sim.integrator.step(exact(), dt)
+    residual = np.abs(state.U[:, 1] - exact().U[:, 1]).max() / (dt * force)
+    if bound is not None:
+        assert residual < bound, residual
+    else:
+        assert residual > 1e-2, residual

@@ -285,6 +285,12 @@ class Scheme(Section):
         "hessian: mu (lap u + grad div u) from a quartic MLS fit's Hessian, exact on quartic velocity fields "
         "and fourth order on a uniform lattice, but a pair exchange no longer (momentum is conserved where "
         "the layout is symmetric).")
+    wall_extrapolation: Literal["linear", "quadratic"] = Field(
+        "linear", description="Velocity of the wall ghosts. linear: eq. 19, u_G = 2 u_W - u_F (odd about the "
+        "wall, a kink in the curvature); quadratic: plus d^2 d_nn u_F (d the fluid particle's wall distance, "
+        "the Hessian of the previous Runge-Kutta stage) with the ghost's derivatives continued from its "
+        "fluid particle, so a profile quadratic in the wall distance continues smoothly through the wall. "
+        "Needs order 3.")
     mls_support: float = Field(
         4.0, gt=2.0, description="Support radius of the MLS weight (a cubic spline) in particle spacings "
         "V^(1/D); 4 = 2 beta at beta = 2 is the SPH kernel itself (METHOD.md's calibration). 3 is better on "

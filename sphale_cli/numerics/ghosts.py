@@ -83,12 +83,15 @@ def make_ghosts(x: np.ndarray, walls: list[Wall], reach: float) -> Ghosts:
     return Ghosts(*(np.concatenate(p) for p in zip(*parts)))
 
 
-def extend_fields(ghosts: Ghosts, prim, U, V, p, c, energy: bool):
-    """Fluid rows followed by ghost rows for every per-particle array the kernels read."""
+def extend_fields(ghosts: Ghosts, prim, U, V, p, c, energy: bool, bend: np.ndarray | None = None):
+    """Fluid rows followed by ghost rows for every per-particle array the kernels read
+    (bend: a (G, D) velocity added to the ghosts, see wall_bend)."""
     src = ghosts.source
     dim = ghosts.position.shape[1]
     prim_g = prim[src].copy()
     prim_g[:, 1:1 + dim] = ghosts.offset + ghosts.sign[:, None] * prim[src, 1:1 + dim]
+    if bend is not None:
+        prim_g[:, 1:1 + dim] += bend
     U_g = np.empty((src.size, U.shape[1]))
     U_g[:, 0] = prim_g[:, 0]
     U_g[:, 1:1 + dim] = prim_g[:, :1] * prim_g[:, 1:1 + dim]
@@ -154,3 +157,32 @@ def continued_gradients(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray) -> n
         grad_g[:, :, 0] += h[:, :, 0] * dx + h[:, :, 1] * dy
         grad_g[:, :, 1] += h[:, :, 1] * dx + h[:, :, 2] * dy
     return np.concatenate([grad, grad_g])
+
+
+def wall_bend(ghosts: Ghosts, velocity_hessian: np.ndarray) -> np.ndarray:
+    """(G, D) velocity added to each plane-wall ghost: d^2 d_nn u_F, d its source's wall distance.
+
+    The mirror image continues u - u_W oddly through the wall: right for the linear part, a kink
+    for the curvature. A profile quadratic in the wall distance then reconstructs differently on
+    the two sides of a wall pair (a drag that Rusanov applies at the sound speed: Poiseuille's
+    interior ran 5e-3 of the peak speed slow) and the viscous Hessian sees the wrong sign. Bent,
+    the quadratic continues smoothly and still equals u_W at the wall. Corner ghosts stay straight.
+    """
+    src = ghosts.source
+    dim = ghosts.position.shape[1]
+    wall = (ghosts.reflect < 0).sum(axis=1) == 1
+    axis = np.argmin(ghosts.reflect, axis=1)
+    d2 = np.where(wall, (0.5 * ghosts.span[np.arange(src.size), axis]) ** 2, 0.0)
+    component = np.zeros(src.size, np.int64) if dim == 1 else 2 * axis  # xx or yy
+    return d2[:, None] * velocity_hessian[src[:, None], np.arange(dim)[None, :], component[:, None]]
+
+
+def bent_slopes(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray, n: int) -> None:
+    """In place: the plane-wall ghosts' velocity derivatives (rows n.., columns 1..D) become those of
+    the smooth continuation of their source (gradient carried by the Hessian, Hessian unreflected)."""
+    dim = ghosts.position.shape[1]
+    wall = np.flatnonzero((ghosts.reflect < 0).sum(axis=1) == 1)
+    rows = n + wall
+    carried = continued_gradients(ghosts, grad[:n], hess[:n])[n:]
+    grad[rows, 1:1 + dim] = carried[wall, 1:1 + dim]
+    hess[rows, 1:1 + dim] = hess[ghosts.source[wall], 1:1 + dim]

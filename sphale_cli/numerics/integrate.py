@@ -14,7 +14,8 @@ import numba as nb
 import numpy as np
 
 from .eos import STIFFENED
-from .ghosts import Ghosts, Wall, continued_gradients, extend_fields, extend_slopes, make_ghosts, slip_images
+from .ghosts import (Ghosts, Wall, bent_slopes, continued_gradients, extend_fields, extend_slopes, make_ghosts,
+                     slip_images, wall_bend)
 from .mls import apply_operators, build_operators
 from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, keep_unsmooth, local_bounds, neighbourhood
 from .neighbours import find_neighbours
@@ -40,6 +41,7 @@ class Physics:
     viscous_operator: str = PAPER    # viscous.PAPER (eq. 9), CORRECTED (B^-1 grad W) or HESSIAN (quartic MLS)
     flux_kind: int = 0               # flux.RUSANOV or flux.RUSANOV_LOW_MACH
     mach_floor: float = 0.01
+    bent_walls: bool = False         # wall ghosts continue the velocity's curvature (ghosts.wall_bend)
 
 
 @dataclass(frozen=True)
@@ -229,6 +231,7 @@ class Integrator:
         self._no_slip_images = (np.zeros((0, nprim)), np.zeros((0, nprim, physics.dim)),
                                 np.zeros((0, nprim, hess_terms)))
         self._correction, self._corrected_for = None, None
+        self._wall_hessian = None  # last stage's velocity Hessian: the bent wall ghosts (physics.bent_walls)
         self._dVU = np.zeros((n, nvar))
         self._dV = np.zeros(n)
         self._dx = np.zeros((n, physics.dim))
@@ -289,9 +292,18 @@ class Integrator:
         with timer("mls_derivatives"):
             prim, p, c = primitives(Uk, self.physics.eos_kind, self.physics.eos)
             V_all = yk.V
+            bend = None
+            if ghosts is not None and self.physics.bent_walls and self.with_hessian:
+                # the bend lags one stage behind (the Hessian it needs is fitted through the ghosts);
+                # at a steady state it is exact
+                if self._wall_hessian is None or self._wall_hessian.shape[0] != n:
+                    self._wall_hessian = np.zeros((n, self.physics.dim, 1 if self.physics.dim == 1 else 3))
+                bend = wall_bend(ghosts, self._wall_hessian)
             if ghosts is not None:
-                prim, U_all, V_all, p, c = extend_fields(ghosts, prim, Uk, yk.V, p, c, self.energy)
+                prim, U_all, V_all, p, c = extend_fields(ghosts, prim, Uk, yk.V, p, c, self.energy, bend)
             slopes = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, self.with_hessian)
+            if bend is not None:
+                self._wall_hessian = slopes[1][:, 1:1 + self.physics.dim].copy()
             slip = self._no_slip_images
             viscous_grad = slopes[0]
             if ghosts is not None:
@@ -299,6 +311,8 @@ class Integrator:
                 if self.viscous and self.physics.viscous_operator != HESSIAN:
                     viscous_grad = continued_gradients(ghosts, *slopes)
                 slopes = extend_slopes(ghosts, *slopes)
+                if bend is not None:
+                    bent_slopes(ghosts, *slopes, n)
         ppd = np.where(geo.mls_ok, self.top_order, self.lowest_order).astype(np.int8)
         if ghosts is not None:
             ppd = np.concatenate([ppd, ppd[ghosts.source]])
