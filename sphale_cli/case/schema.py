@@ -327,9 +327,11 @@ class Mood(Section):
     nad_relative: FiniteFloat = Field(1e-3, ge=0.0, description="Relative NAD tolerance: delta = "
                                       "max(delta_abs, nad_relative (max - min)) over the neighbourhood.")
     smooth_extrema: bool = Field(
-        False, description="Accept a NAD violation where the candidate is a smooth extremum: its MLS second "
-                           "derivatives keep one sign over the neighbourhood with min|.| >= max|.|/2 in every "
-                           "direction (the u2 relaxation of Diot, Clain & Loubere 2012). Off: the paper's NAD.")
+        True, description="Accept a NAD violation where the candidate is a smooth extremum: its MLS second "
+                          "derivatives keep one sign over the neighbourhood with min|.| >= max|.|/2 in every "
+                          "direction (the u2 relaxation of Diot, Clain & Loubere 2012). On by default: R1 and "
+                          "the blast are unchanged to every printed digit, R2 within 0.2% of its density "
+                          "overshoot (docs/schemes.md). false: the paper's NAD.")
     nad_scale: Literal["initial_magnitude", "none"] = Field(
         "initial_magnitude",
         description="initial_magnitude: delta_abs is multiplied, per conservative variable, by its global "
