@@ -5,7 +5,9 @@
 Full SSP-RK3 steps from the initial state after one warm-up step (compiled kernels
 loaded), with the solver phases apart, for:
 - Taylor-Green Re 100 at dx = 1/50 and 1/100, and the same scene inviscid (viscosity 0),
-  which computes no viscous term at all: the `viscous` column shows the saving;
+  which computes no viscous term at all: the `viscous` column shows the saving; at 1/50
+  also with the paper's scheme (Rusanov, eq. 9), to show what the quartic-Hessian viscous
+  operator and the low-Mach flux cost;
 - the lid-driven cavity Re 100 at 50 x 50 and 100 x 100 (walls: ghost refresh included).
 """
 from __future__ import annotations
@@ -18,13 +20,17 @@ from sphale_cli.assemble import assemble
 from sphale_cli.case import load_case
 
 PHASES = ("mls_derivatives", "viscous", "fluxes", "mood_detect", "mood_recompute")
+PAPER_SCHEME = ['scheme.flux="rusanov"', 'scheme.viscous_operator="paper"', "scheme.mls_support=4.0"]
 RUNS = [
     ("taylor_green Re100 dx=1/50", "cases/taylor_green_re100.toml", ["particles.spacing=0.02"]),
+    ("  same, the paper's scheme", "cases/taylor_green_re100.toml", ["particles.spacing=0.02"] + PAPER_SCHEME),
     ("  same, inviscid", "cases/taylor_green_re100.toml",
      ["particles.spacing=0.02", "fluid.viscosity=0.0", 'reference = { kind = "none" }']),
     ("taylor_green Re100 dx=1/100", "cases/taylor_green_re100.toml", []),
     ("  same, inviscid", "cases/taylor_green_re100.toml", ["fluid.viscosity=0.0", 'reference = { kind = "none" }']),
     ("cavity Re100 50x50", "cases/cavity_re100.toml", ["particles.count=[50, 50]"]),
+    ("  same, the paper's scheme", "cases/cavity_re100.toml",
+     ["particles.count=[50, 50]", 'scheme.wall_extrapolation="linear"', "mood.enabled=true"] + PAPER_SCHEME),
     ("cavity Re100 100x100", "cases/cavity_re100.toml", []),
 ]
 
