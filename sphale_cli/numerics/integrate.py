@@ -16,7 +16,7 @@ import numpy as np
 from .eos import STIFFENED
 from .ghosts import (Ghosts, Wall, bent_slopes, continued_gradients, extend_fields, extend_slopes, make_ghosts,
                      slip_images, wall_bend)
-from .mls import apply_operators, build_operators
+from .mls import apply_operators, build_operators, hessians_at
 from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, keep_unsmooth, local_bounds, neighbourhood
 from .neighbours import find_neighbours
 from .pairs import pair_kernels, scaled_kernels
@@ -385,7 +385,8 @@ class Integrator:
         if ghosts is not None:
             prim, p, c = primitives(U, self.physics.eos_kind, self.physics.eos)
             _, U_all, _, _, _ = extend_fields(ghosts, prim, U, candidate.V, p, c, self.energy)
-        _, curvature = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, U_all, True)
+        around = neighbourhood(flagged, geo.start, geo.index, candidate.V.size)
+        curvature = hessians_at(around, geo.start, geo.index, geo.hess_w, U_all)
         return keep_unsmooth(flagged, candidate.VU, candidate.V, candidate.x, lower, upper, mood.delta_abs,
                              mood.delta_rel, shift, curvature, geo.start, geo.index,
                              self.physics.eos_kind, self.physics.eos)

@@ -155,3 +155,22 @@ def apply_operators(start, index, grad_w, hess_w, field, with_hessian):
                     for c in range(nh):
                         hess[i, v, c] += hess_w[k, c] * diff
     return grad, hess
+
+
+@nb.njit(cache=True, parallel=True)
+def hessians_at(rows, start, index, hess_w, field):
+    """Hessians (N x m x nH) of the columns of field at the listed rows only (zero elsewhere): MOOD's
+    smooth-extremum test needs them around the few flagged particles, not everywhere."""
+    n = start.size - 1
+    m = field.shape[1]
+    nh = hess_w.shape[1]
+    hess = np.zeros((n, m, nh))
+    for r in nb.prange(rows.size):
+        i = rows[r]
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            for v in range(m):
+                diff = field[j, v] - field[i, v]
+                for c in range(nh):
+                    hess[i, v, c] += hess_w[k, c] * diff
+    return hess
