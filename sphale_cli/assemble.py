@@ -177,6 +177,7 @@ def assemble(case: Case) -> Simulation:
                       mls_factor=case.scheme.mls_support / (2.0 * case.scheme.beta),
                       viscous_operator=case.scheme.viscous_operator,
                       bent_walls=case.scheme.wall_extrapolation == "quadratic",
+                      viscous_damping=case.scheme.viscous_damping,
                       flux_kind=FLUXES[case.scheme.flux], mach_floor=case.scheme.mach_floor)
     mood = Mood(cascade=tuple(case.scheme.order_cascade()), enabled=case.mood.enabled, pad=case.mood.pad,
                 nad=case.mood.nad, delta_abs=case.mood.nad_absolute * nad_scales(case, U, eos_kind, eos),

@@ -32,7 +32,7 @@ def taylor_green(tmp_path_factory):
 
 def test_taylor_green_velocity_error_converges_at_better_than_second_order(taylor_green):
     """Measured (sphale convergence cases/taylor_green_re100.toml --vary particles.spacing=0.04,0.02,0.01
-    --set time.end=1.0): velocity L2 2.63e-2, 2.76e-3, 2.94e-4, orders 3.25 and 3.23, with the
+    --set time.end=1.0): velocity L2 2.74e-2, 3.12e-3, 2.19e-4, orders 3.13 and 3.83, with the
     fourth-order viscous operator and the low-Mach flux; the paper's scheme gave 2.6 on the first
     rung. 2.5 is the target the scheme is held to."""
     coarse = taylor_green[0.04]["errors"]["velocity"]["L2"]
@@ -42,10 +42,10 @@ def test_taylor_green_velocity_error_converges_at_better_than_second_order(taylo
 
 
 def test_taylor_green_kinetic_energy_within_its_discretisation_error(taylor_green):
-    """The same ladder's kinetic-energy error at t* = 1: -7.3% at dx = 1/25, -0.78% at 1/50,
-    +0.074% at 1/100 (the paper's scheme: -30% and -3.4%). At 1/50 the scheme must stay within
+    """The same ladder's kinetic-energy error at t* = 1: -7.6% at dx = 1/25, -0.88% at 1/50,
+    +0.048% at 1/100 (the paper's scheme: -30% and -3.4%). At 1/50 the scheme must stay within
     the 1% the case is judged on at every snapshot, and may gain no more energy than the finer
-    rung's measured +0.07% (the sign flips between 1/50 and 1/100): 0.1%."""
+    rung's measured +0.05% (the sign flips between 1/50 and 1/100): 0.1%."""
     series = taylor_green[0.02]["time_series"]
     for row in series:
         assert -0.01 <= row["ke_error"] <= 1e-3, row
@@ -58,7 +58,7 @@ def test_taylor_green_order_holds_to_dx_100(tmp_path, taylor_green):
     _, report = run_case(tmp_path, TG, "particles.spacing=0.01", "output.every=0.5")
     fine = report["errors"]["velocity"]["L2"]
     order = math.log(taylor_green[0.02]["errors"]["velocity"]["L2"] / fine) / math.log(2.0)
-    assert order >= 2.5, order  # measured 3.23
+    assert order >= 2.5, order  # measured 3.83
 
 
 @pytest.mark.parametrize("flow", ["couette", "poiseuille"])
@@ -229,3 +229,15 @@ def test_the_exact_poiseuille_profile_is_a_discrete_steady_state(extrapolation, 
         assert residual < bound, residual
     else:
         assert residual > 1e-2, residual
+
+
+def test_couette_start_keeps_its_rows_uniform(tmp_path):
+    """The shipped Couette case (low-Mach flux, Hessian viscous operator, quadratic walls) at dx = L/40
+    to t = 8 s: every row of particles must move as one. Without the viscous damping speed
+    (scheme.viscous_damping = 0) a grid-scale wave grew near the fixed wall between t = 4 and 8 s
+    until rows spread by 0.1 of the plate speed; with it the spread is round-off and the profile
+    matches the series to 5e-7 (bound 1e-5)."""
+    _, report = run_case(tmp_path, "cases/couette_re10.toml", "time.end=8.0", "output.every=8.0")
+    final = report["profiles"][-1]
+    assert max(final["u_spread"]) < 1e-6, max(final["u_spread"])
+    assert report["errors"]["velocity"]["Linf"] < 1e-5, report["errors"]

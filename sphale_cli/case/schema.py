@@ -291,6 +291,10 @@ class Scheme(Section):
         "the Hessian of the previous Runge-Kutta stage) with the ghost's derivatives continued from its "
         "fluid particle, so a profile quadratic in the wall distance continues smoothly through the wall. "
         "Needs order 3.")
+    viscous_damping: FiniteFloat = Field(
+        0.25, ge=0.0, description="With viscous_operator = 'hessian' and flux = 'rusanov_low_mach': the momentum "
+        "jump at each top-order pair is also dissipated at viscous_damping * nu / r_ij (alpha-damping of viscous "
+        "fluxes), which the quartic Hessian needs against grid-scale waves near walls; 0 turns it off.")
     mls_support: float = Field(
         4.0, gt=2.0, description="Support radius of the MLS weight (a cubic spline) in particle spacings "
         "V^(1/D); 4 = 2 beta at beta = 2 is the SPH kernel itself (METHOD.md's calibration). 3 is better on "

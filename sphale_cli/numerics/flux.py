@@ -59,9 +59,9 @@ RUSANOV_LOW_MACH = 1
 
 
 @nb.njit(cache=True, inline="always")
-def _local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, low_mach, mach_floor):
+def _local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, low_mach, mach_floor, extra_speed):
     """1/2 (H_L + H_R) . n - 1/2 S (U_R - U_L) with S = max(|u . n - wn| + c) over both sides; with
-    low_mach the momentum rows use S_u = max |u . n - wn| + theta max c instead."""
+    low_mach the momentum rows use S_u = max |u . n - wn| + theta max c + extra_speed instead."""
     energy = eos_kind == STIFFENED
     pL, cL, eL = closure(qL, dim, eos_kind, eos)
     pR, cR, eR = closure(qR, dim, eos_kind, eos)
@@ -76,7 +76,7 @@ def _local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, low_ma
             u2L += qL[1 + a] * qL[1 + a]
             u2R += qR[1 + a] * qR[1 + a]
         theta = min(1.0, max(max(np.sqrt(u2L) / cL, np.sqrt(u2R) / cR), mach_floor))
-        speed_u = max(abs(unL - wn), abs(unR - wn)) + theta * max(cL, cR)
+        speed_u = min(speed, max(abs(unL - wn), abs(unR - wn)) + theta * max(cL, cR) + extra_speed)
     for v in range(out.size):
         s = speed_u if 1 <= v <= dim else speed
         out[v] = 0.5 * (hL[v] + hR[v]) - 0.5 * s * _jump(qL, eL, qR, eR, dim, energy, v)
@@ -86,14 +86,15 @@ def _local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, low_ma
 def rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out):
     """Rusanov (local Lax-Friedrichs) in the moving frame: 1/2 (H_L + H_R) . n - 1/2 S (U_R - U_L),
     S = max(|u_L . n - wn| + c_L, |u_R . n - wn| + c_R). hL, hR are scratch rows."""
-    _local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, False, 0.0)
+    _local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, False, 0.0, 0.0)
 
 
 @nb.njit(cache=True, inline="always")
-def rusanov_low_mach(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, mach_floor):
+def rusanov_low_mach(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, mach_floor, extra_speed=0.0):
     """Rusanov with the momentum rows' dissipation scaled to the flow speed:
     S_u = max(|u . n - wn|) + theta max(c), theta = min(1, max(M, mach_floor)), M the larger
     local Mach number of the two states. The density (and energy) rows keep the full S.
     Weakly compressible flow lives at M ~ 0.1, where the full S ~ c dissipates the O(h^3)
-    reconstruction jumps of the velocity at the sound speed (the low-Mach accuracy problem)."""
-    _local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, True, mach_floor)
+    reconstruction jumps of the velocity at the sound speed (the low-Mach accuracy problem).
+    extra_speed is added to S_u (never beyond the full S): the viscous damping speed, see rates.py."""
+    _local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, True, mach_floor, extra_speed)

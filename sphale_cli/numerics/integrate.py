@@ -42,6 +42,7 @@ class Physics:
     flux_kind: int = 0               # flux.RUSANOV or flux.RUSANOV_LOW_MACH
     mach_floor: float = 0.01
     bent_walls: bool = False         # wall ghosts continue the velocity's curvature (ghosts.wall_bend)
+    viscous_damping: float = 0.0     # alpha of the momentum damping at alpha nu / r (Hessian operator only)
 
 
 @dataclass(frozen=True)
@@ -216,8 +217,9 @@ class Integrator:
         for high, low in zip(mood.cascade, mood.cascade[1:]):
             self.next_order[high] = low
         self.with_hessian = self.top_order >= 3
+        damping = physics.viscous_damping * physics.viscosity if physics.viscous_operator == HESSIAN else 0.0
         self.physics_tuple = (physics.eos_kind, physics.eos, physics.lagrangian, physics.body_force,
-                              physics.flux_kind, physics.mach_floor, self.top_order)
+                              physics.flux_kind, physics.mach_floor, self.top_order, damping)
         self.energy = physics.eos_kind == STIFFENED
         self.timer = PhaseTimer()
         self.fixed_geometry = (None if physics.lagrangian

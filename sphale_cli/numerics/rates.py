@@ -13,7 +13,7 @@ Tuples group the arrays (structure of arrays):
   slopes   = (grad, hess)                   MLS derivatives of prim
   slip     = (prim, grad, hess)             slip images of the wall ghosts (ghost rows only; empty
                                             without walls), read for the mass row of ghost pairs
-  physics  = (eos_kind, eos, lagrangian, body_force, flux_kind, mach_floor, top_order)
+  physics  = (eos_kind, eos, lagrangian, body_force, flux_kind, mach_floor, top_order, viscous_damping)
   rates    = (dVU, dV, dx)
 """
 import numba as nb
@@ -45,7 +45,7 @@ def compute_rates(active, ppd, geometry, fields, slopes, slip, physics, rates):
     grad, hess = slopes
     prim_slip, grad_slip, hess_slip = slip
     has_slip = prim_slip.shape[0] > 0
-    eos_kind, eos, lagrangian, body_force, flux_kind, mach_floor, top_order = physics
+    eos_kind, eos, lagrangian, body_force, flux_kind, mach_floor, top_order, viscous_damping = physics
     dVU, dV, dx = rates
     dim = disp.shape[1]
     nvar = U.shape[1]
@@ -95,7 +95,12 @@ def compute_rates(active, ppd, geometry, fields, slopes, slip, physics, rates):
                 # MOOD is the shock sensor: pairs that fell back keep the full dissipation; so do
                 # wall-ghost pairs, whose dissipation holds the no-slip condition (without it the
                 # wall row slips by 7% of the peak speed in Poiseuille flow)
-                rusanov_low_mach(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g, mach_floor)
+                # viscous_damping = mu for the Hessian viscous operator: the momentum jump is also
+                # dissipated at the grid's viscous speed nu / r (Nishikawa's alpha-damping of viscous
+                # fluxes). The Hessian of a quartic fit barely sees a grid-scale wave, and with the
+                # low-Mach flux alone one grew near the walls (Couette: 20% of the plate speed)
+                extra = viscous_damping / (0.5 * (qL[0] + qR[0]) * r) if viscous_damping > 0.0 else 0.0
+                rusanov_low_mach(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g, mach_floor, extra)
             else:
                 rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g)
             if has_slip and j >= n_fluid:
