@@ -330,8 +330,7 @@ class Integrator:
                 if self.physics.viscous_operator == HESSIAN:
                     d = self.physics.dim
                     velocity = np.ascontiguousarray(prim[:, 1:1 + d])
-                    _, velocity_hessian = apply_operators(geo.start, geo.index, geo.grad_w, geo.viscous_hess_w,
-                                                          velocity, True)
+                    velocity_hessian = hessians_at(np.arange(n), geo.start, geo.index, geo.viscous_hess_w, velocity)
                     hessian_viscous_rates(yk.V, prim, slopes[0], velocity_hessian, self.physics.viscosity,
                                           self.energy, self._dVU_viscous)
                 elif self.physics.viscous_operator == CORRECTED:

@@ -136,41 +136,34 @@ def build_operators(start, disp, weight, self_weight, h, degree=2):
 
 
 @nb.njit(cache=True, parallel=True)
-def apply_operators(start, index, grad_w, hess_w, field, with_hessian):
-    """Gradients (N x m x D) and Hessians (N x m x nH) of the m columns of field."""
+def _apply(rows, start, index, grad_w, hess_w, field, with_gradient, with_hessian):
     n = start.size - 1
     m = field.shape[1]
     dim = grad_w.shape[1]
     nh = hess_w.shape[1]
-    grad = np.zeros((n, m, dim))
+    grad = np.zeros((n, m, dim if with_gradient else 0))
     hess = np.zeros((n, m, nh if with_hessian else 0))
-    for i in nb.prange(n):
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            for v in range(m):
-                diff = field[j, v] - field[i, v]
-                for d in range(dim):
-                    grad[i, v, d] += grad_w[k, d] * diff
-                if with_hessian:
-                    for c in range(nh):
-                        hess[i, v, c] += hess_w[k, c] * diff
-    return grad, hess
-
-
-@nb.njit(cache=True, parallel=True)
-def hessians_at(rows, start, index, hess_w, field):
-    """Hessians (N x m x nH) of the columns of field at the listed rows only (zero elsewhere): MOOD's
-    smooth-extremum test needs them around the few flagged particles, not everywhere."""
-    n = start.size - 1
-    m = field.shape[1]
-    nh = hess_w.shape[1]
-    hess = np.zeros((n, m, nh))
     for r in nb.prange(rows.size):
         i = rows[r]
         for k in range(start[i], start[i + 1]):
             j = index[k]
             for v in range(m):
                 diff = field[j, v] - field[i, v]
-                for c in range(nh):
-                    hess[i, v, c] += hess_w[k, c] * diff
-    return hess
+                if with_gradient:
+                    for d in range(dim):
+                        grad[i, v, d] += grad_w[k, d] * diff
+                if with_hessian:
+                    for c in range(nh):
+                        hess[i, v, c] += hess_w[k, c] * diff
+    return grad, hess
+
+
+def apply_operators(start, index, grad_w, hess_w, field, with_hessian):
+    """Gradients (N x m x D) and Hessians (N x m x nH) of the m columns of field."""
+    return _apply(np.arange(start.size - 1), start, index, grad_w, hess_w, field, True, with_hessian)
+
+
+def hessians_at(rows, start, index, hess_w, field):
+    """Hessians (N x m x nH) of the columns of field at the listed rows only (zero elsewhere): MOOD's
+    smooth-extremum test needs them around the few flagged particles, not everywhere."""
+    return _apply(np.asarray(rows, dtype=np.int64), start, index, hess_w[:, :0], hess_w, field, False, True)[1]
