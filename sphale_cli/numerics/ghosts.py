@@ -46,6 +46,7 @@ class Ghosts:
     sign: np.ndarray        # (G,) velocity sign s
     slip_offset: np.ndarray  # (G, D) velocity offset of the slip image (the wall's normal velocity, twice)
     span: np.ndarray        # (G, D) ghost position minus its source's
+    normal_axis: np.ndarray  # (G,) axis of the ghost's plane wall; -1 for a corner ghost
 
     @property
     def count(self) -> int:
@@ -66,7 +67,8 @@ def make_ghosts(x: np.ndarray, walls: list[Wall], reach: float) -> Ghosts:
         offset = np.tile(2.0 * w.velocity, (near.size, 1))
         slip_offset = np.zeros_like(offset)
         slip_offset[:, w.axis] = offset[:, w.axis]
-        parts.append((near, pos, reflect, offset, -np.ones(near.size), slip_offset, pos - x[near]))
+        parts.append((near, pos, reflect, offset, -np.ones(near.size), slip_offset, pos - x[near],
+                      np.full(near.size, w.axis)))
     for a, first in enumerate(walls):
         for second in walls[a + 1:]:
             if first.axis == second.axis:
@@ -76,10 +78,10 @@ def make_ghosts(x: np.ndarray, walls: list[Wall], reach: float) -> Ghosts:
             for w in (first, second):
                 pos[:, w.axis] = 2.0 * w.position - pos[:, w.axis]
             parts.append((near, pos, -np.ones((near.size, dim)), np.zeros((near.size, dim)), np.ones(near.size),
-                          np.zeros((near.size, dim)), pos - x[near]))
+                          np.zeros((near.size, dim)), pos - x[near], np.full(near.size, -1)))
     if not parts:
         return Ghosts(np.empty(0, np.int64), np.empty((0, dim)), np.empty((0, dim)), np.empty((0, dim)),
-                      np.empty(0), np.empty((0, dim)), np.empty((0, dim)))
+                      np.empty(0), np.empty((0, dim)), np.empty((0, dim)), np.empty(0, np.int64))
     return Ghosts(*(np.concatenate(p) for p in zip(*parts)))
 
 
@@ -134,21 +136,21 @@ def slip_images(ghosts: Ghosts, prim: np.ndarray, grad: np.ndarray, hess: np.nda
     return prim_s, grad_s, hess_s
 
 
-def continued_gradients(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray) -> np.ndarray:
-    """Fluid gradients followed by, for each ghost, its source's gradient carried to the ghost's
-    position by the source's Hessian: the stress field continued smoothly through the wall.
+def carried_gradients(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray) -> np.ndarray:
+    """For each ghost, its source's gradient (fluid rows of grad and hess) carried to the ghost's
+    position by the source's Hessian: the source's field continued smoothly through the wall.
 
-    The viscous operator reads these. The mirror image's own gradient (extend_slopes) makes the
-    shear stress even across the wall, so the stress-difference operator saw no stress gradient
-    at the wall: the first rows felt too little viscous force (Poiseuille's wall stress is its
-    largest). Continued linearly, a stress that is linear in the wall distance (Couette,
-    Poiseuille) is exact on the ghosts.
+    Eq. 9 reads these on the ghosts, and bent walls take them as their velocity gradients. The mirror image's own gradient
+    (extend_slopes) makes the shear stress even across the wall, so the stress-difference operator
+    saw no stress gradient at the wall: the first rows felt too little viscous force (Poiseuille's
+    wall stress is its largest). Continued linearly, a stress that is linear in the wall distance
+    (Couette, Poiseuille) is exact on the ghosts.
     """
     src = ghosts.source
     dim = ghosts.position.shape[1]
     grad_g = grad[src].copy()
     if hess.shape[2] == 0:
-        return np.concatenate([grad, grad_g])
+        return grad_g
     h = hess[src]
     if dim == 1:
         grad_g[:, :, 0] += h[:, :, 0] * ghosts.span[:, None, 0]
@@ -156,7 +158,7 @@ def continued_gradients(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray) -> n
         dx, dy = ghosts.span[:, None, 0], ghosts.span[:, None, 1]
         grad_g[:, :, 0] += h[:, :, 0] * dx + h[:, :, 1] * dy
         grad_g[:, :, 1] += h[:, :, 1] * dx + h[:, :, 2] * dy
-    return np.concatenate([grad, grad_g])
+    return grad_g
 
 
 def wall_bend(ghosts: Ghosts, velocity_hessian: np.ndarray) -> np.ndarray:
@@ -170,19 +172,18 @@ def wall_bend(ghosts: Ghosts, velocity_hessian: np.ndarray) -> np.ndarray:
     """
     src = ghosts.source
     dim = ghosts.position.shape[1]
-    wall = (ghosts.reflect < 0).sum(axis=1) == 1
-    axis = np.argmin(ghosts.reflect, axis=1)
+    wall = ghosts.normal_axis >= 0
+    axis = np.maximum(ghosts.normal_axis, 0)
     d2 = np.where(wall, (0.5 * ghosts.span[np.arange(src.size), axis]) ** 2, 0.0)
     component = np.zeros(src.size, np.int64) if dim == 1 else 2 * axis  # xx or yy
     return d2[:, None] * velocity_hessian[src[:, None], np.arange(dim)[None, :], component[:, None]]
 
 
-def bent_slopes(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray, n: int) -> None:
+def bent_slopes(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray, n: int, carried: np.ndarray) -> None:
     """In place: the plane-wall ghosts' velocity derivatives (rows n.., columns 1..D) become those of
-    the smooth continuation of their source (gradient carried by the Hessian, Hessian unreflected)."""
+    the smooth continuation of their source (carried: carried_gradients; Hessian unreflected)."""
     dim = ghosts.position.shape[1]
-    wall = np.flatnonzero((ghosts.reflect < 0).sum(axis=1) == 1)
+    wall = np.flatnonzero(ghosts.normal_axis >= 0)
     rows = n + wall
-    carried = continued_gradients(ghosts, grad[:n], hess[:n])[n:]
     grad[rows, 1:1 + dim] = carried[wall, 1:1 + dim]
     hess[rows, 1:1 + dim] = hess[ghosts.source[wall], 1:1 + dim]

@@ -14,9 +14,9 @@ import numba as nb
 import numpy as np
 
 from .eos import STIFFENED
-from .ghosts import (Ghosts, Wall, bent_slopes, continued_gradients, extend_fields, extend_slopes, make_ghosts,
+from .ghosts import (Ghosts, Wall, bent_slopes, carried_gradients, extend_fields, extend_slopes, make_ghosts,
                      slip_images, wall_bend)
-from .mls import apply_operators, build_operators, hessians_at
+from .mls import apply_operators, build_operators, hessians_at, n_hessian
 from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, keep_unsmooth, local_bounds, neighbourhood
 from .neighbours import find_neighbours
 from .pairs import pair_kernels, scaled_kernels
@@ -229,7 +229,7 @@ class Integrator:
         self._dVU_viscous = np.zeros((n, nvar)) if self.viscous else None
         self._no_correction = np.zeros((0, physics.dim, physics.dim))
         nprim = physics.dim + 1 + (1 if self.energy else 0)
-        hess_terms = (1 if physics.dim == 1 else 3) if self.with_hessian else 0
+        hess_terms = n_hessian(physics.dim) if self.with_hessian else 0
         self._no_slip_images = (np.zeros((0, nprim)), np.zeros((0, nprim, physics.dim)),
                                 np.zeros((0, nprim, hess_terms)))
         self._correction, self._corrected_for = None, None
@@ -299,7 +299,7 @@ class Integrator:
                 # the bend lags one stage behind (the Hessian it needs is fitted through the ghosts);
                 # at a steady state it is exact
                 if self._wall_hessian is None or self._wall_hessian.shape[0] != n:
-                    self._wall_hessian = np.zeros((n, self.physics.dim, 1 if self.physics.dim == 1 else 3))
+                    self._wall_hessian = np.zeros((n, self.physics.dim, n_hessian(self.physics.dim)))
                 bend = wall_bend(ghosts, self._wall_hessian)
             if ghosts is not None:
                 prim, U_all, V_all, p, c = extend_fields(ghosts, prim, Uk, yk.V, p, c, self.energy, bend)
@@ -310,11 +310,13 @@ class Integrator:
             viscous_grad = slopes[0]
             if ghosts is not None:
                 slip = slip_images(ghosts, prim, *slopes)
-                if self.viscous and self.physics.viscous_operator != HESSIAN:
-                    viscous_grad = continued_gradients(ghosts, *slopes)
+                eq9_on_ghosts = self.viscous and self.physics.viscous_operator != HESSIAN
+                carried = carried_gradients(ghosts, *slopes) if eq9_on_ghosts or bend is not None else None
+                if eq9_on_ghosts:
+                    viscous_grad = np.concatenate([slopes[0], carried])
                 slopes = extend_slopes(ghosts, *slopes)
                 if bend is not None:
-                    bent_slopes(ghosts, *slopes, n)
+                    bent_slopes(ghosts, *slopes, n, carried)
         ppd = np.where(geo.mls_ok, self.top_order, self.lowest_order).astype(np.int8)
         if ghosts is not None:
             ppd = np.concatenate([ppd, ppd[ghosts.source]])
