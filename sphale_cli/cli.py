@@ -187,6 +187,11 @@ def _print_report(report: dict) -> None:
             console.print(f"radial scatter of {name}: max {sc['max']:.3e}, rms {sc['rms']:.3e} of its range "
                           f"(bins of {sc['bin_width']:.3g} m)", highlight=False)
     console.print(f"norms: {report['normalisation']}", highlight=False)
+    spectral = report.get("spectral_reference")
+    if spectral:
+        gap = spectral["ghia_against_spectral"]
+        console.print(f"*_spectral: against {spectral['source']}; Ghia's table itself is off it by rms "
+                      f"{gap['u']['rms']:.2e} (u) and {gap['v']['rms']:.2e} (v)", highlight=False)
     series = report.get("time_series")
     if series:
         steps = Table(title="over time")

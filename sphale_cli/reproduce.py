@@ -138,6 +138,11 @@ def render(reports: dict[str, dict], failures: dict[str, str], figures: Path, re
                   f"![{name}]({figure.relative_to(report_path.parent).as_posix()})", "",
                   "| variable | errors |", "|---|---|", *_error_rows(r["errors"]), "",
                   f"Norms: {r['normalisation']}."]
+        if r.get("spectral_reference"):
+            gap = r["spectral_reference"]["ghia_against_spectral"]
+            lines += ["", f"`*_spectral`: against {r['spectral_reference']['source']} at the same points. Ghia's "
+                          f"table itself is off that solution by RMS {gap['u']['rms']:.2e} on u and "
+                          f"{gap['v']['rms']:.2e} on v (max {gap['u']['max']:.2e} and {gap['v']['max']:.2e})."]
     return "\n".join(lines) + "\n"
 
 

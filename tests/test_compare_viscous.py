@@ -14,6 +14,7 @@ from sphale_cli.io.hdf5 import Snapshot
 from sphale_cli.layouts.cartesian import cartesian
 from sphale_cli.reference.analytic import couette_velocity, poiseuille_velocity
 from sphale_cli.reference.ghia import ghia_centrelines
+from sphale_cli.reference.spectral_cavity import spectral_centrelines
 
 NU, RHO0 = 0.1, 2.0  # mu = nu rho0 = 0.2 in the cases below
 
@@ -209,7 +210,29 @@ def test_cavity_picks_the_ghia_table_from_the_case():
         compare_cavity(run, reynolds=200)
 
 
-# --- Ghia tables ----------------------------------------------------------------------
+def test_cavity_re1000_is_also_compared_with_the_spectral_solution():
+    run = _cavity_run(_cavity_case(reynolds=1000.0))
+    report = compare_cavity(run)
+    json.dumps(report)
+    spectral = spectral_centrelines(1000)
+    interior = slice(1, -1)  # the wall points take the wall values, which the table also holds
+    du = np.zeros(17)
+    du[interior] = spectral["y"][interior] ** 2 - spectral["u"][interior]
+    dv = np.zeros(17)
+    dv[interior] = 0.3 * spectral["x"][interior] * (1.0 - spectral["x"][interior]) - spectral["v"][interior]
+    err = report["errors"]
+    assert err["u_centreline_spectral"]["rms"] == pytest.approx(np.sqrt(np.mean(du ** 2)), rel=1e-8)
+    assert err["v_centreline_spectral"]["max"] == pytest.approx(np.max(np.abs(dv)), rel=1e-8)
+    gap = report["spectral_reference"]["ghia_against_spectral"]
+    ghia = ghia_centrelines(1000)
+    assert gap["v"]["rms"] == pytest.approx(np.sqrt(np.mean((ghia["v"] - spectral["v"]) ** 2)), rel=1e-12)
+    assert "u_spectral" in report["centrelines"]
+    # no spectral table at Re 400, and none when another reference replaces Ghia's
+    assert "u_centreline_spectral" not in compare_cavity(_cavity_run(_cavity_case(reynolds=400.0)))["errors"]
+    assert compare_cavity(run, reference=ghia)["spectral_reference"] is None
+
+
+# --- reference tables ----------------------------------------------------------------------
 @pytest.mark.parametrize("re", [100, 400, 1000])
 def test_ghia_tables(re):
     g = ghia_centrelines(re)
@@ -221,6 +244,39 @@ def test_ghia_tables(re):
     assert np.all(np.abs(g["u"]) <= 1.0) and np.all(np.abs(g["v"]) <= 1.0)
 
 
+def test_spectral_table_holds_botella_and_peyrets_extrema_in_ghias_orientation():
+    """The table's points next to the published centreline extrema (Botella & Peyret 1998: u_min = -0.3885698
+    at y = 0.1716968, v_max = 0.3769447 at x = 0.1578365, v_min = -0.5270773 at x = 0.9092470) lie on the right
+    side of each extremum and within (1/2) |phi''| dx^2 of it (|phi''| < 200 there): a sign, a mirror or a
+    digit lost in the transcription fails this."""
+    s = spectral_centrelines(1000)
+    published = ((s["u"], s["y"], 0.1719, -0.3885698, 0.1716968), (s["v"], s["x"], 0.1563, 0.3769447, 0.1578365),
+                 (s["v"], s["x"], 0.9063, -0.5270773, 0.9092470))
+    for values, coords, point, extremum, where in published:
+        near = values[np.argmin(np.abs(coords - point))]
+        assert abs(near) <= abs(extremum) and abs(near - extremum) <= 0.5 * 200.0 * (point - where) ** 2
+    # Ghia's second-order solution is close to it everywhere (within 0.02 of the lid speed), and not identical
+    g = ghia_centrelines(1000)
+    assert np.array_equal(g["y"], s["y"]) and np.array_equal(g["x"], s["x"])
+    assert 0.0 < np.max(np.abs(g["u"] - s["u"])) < 0.02 and 0.0 < np.max(np.abs(g["v"] - s["v"])) < 0.02
+    with pytest.raises(ValueError, match="1000"):
+        spectral_centrelines(400)
+
+
 def test_ghia_other_reynolds_raises():
     with pytest.raises(ValueError, match="100, 400, 1000"):
         ghia_centrelines(200)
+
+
+def test_the_validation_report_states_how_far_ghia_is_from_the_spectral_solution(tmp_path):
+    from sphale_cli.reproduce import render
+    report = compare_cavity(_cavity_run(_cavity_case(reynolds=1000.0)))
+    plot = tmp_path / "cavity.png"
+    plot.write_bytes(b"png")
+    report.update({"status": "steady", "particles": 900, "time": 500.0, "reference": "ghia1982", "plot": plot,
+                   "message": "steady", "cost": {"steps": 10, "solve_seconds": 1.0, "particle_steps_per_second": 9e3}})
+    (tmp_path / "figures").mkdir()
+    text = render({"cavity_re1000": report}, {}, tmp_path / "figures", tmp_path / "validation.md")
+    gap = report["spectral_reference"]["ghia_against_spectral"]
+    assert "u_centreline_spectral" in text and "Botella & Peyret (1998)" in text
+    assert f"{gap['v']['rms']:.2e} on v" in text

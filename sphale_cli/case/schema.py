@@ -423,7 +423,8 @@ class PoiseuilleReference(Section):
 
 
 class CavityReference(Section):
-    """Lid-driven cavity centrelines of Ghia, Ghia & Shin (1982), Re = 100, 400 or 1000."""
+    """Lid-driven cavity centrelines of Ghia, Ghia & Shin (1982), Re = 100, 400 or 1000; at Re = 1000 also
+    against the spectral solution of Botella & Peyret (1998) at the same points."""
     kind: Literal["ghia1982"]
 
 

@@ -12,6 +12,11 @@ each line) take the wall value: u = U on the lid, 0 on the other walls, v = 0.
 
 Errors are in units of U, over all 17 points of each line (the two wall points contribute
 zero error): rms = sqrt(mean((phi/U - phi_Ghia)^2)), max = max |phi/U - phi_Ghia|.
+
+At Re = 1000 the same norms are also taken against the spectral solution of Botella & Peyret
+(1998) at the same points (errors "u_centreline_spectral", "v_centreline_spectral"), and the
+report states how far Ghia's table itself is from it ("spectral_reference"): 0.0094 RMS on v,
+so errors against Ghia below about 0.01 no longer rank solutions.
 """
 from __future__ import annotations
 
@@ -20,10 +25,12 @@ from scipy.spatial import cKDTree
 
 from ..mls_sampling import mls_interpolate
 from ..reference.ghia import available_reynolds, ghia_centrelines
+from ..reference.spectral_cavity import spectral_centrelines, spectral_reynolds
 
 SUPPORT = 2.6     # MLS support radius 2h in particle spacings
 DENSE_POINTS = 101  # points per centreline in "centrelines_dense" (for the plot)
 _WALL_TOL = 1e-9  # a point this close to a wall (relative to the side) is on it
+SPECTRAL_SOURCE = "Botella & Peyret (1998), Chebyshev N = 160"
 
 
 def _error(message: str) -> Exception:
@@ -67,6 +74,12 @@ def _line_errors(numeric: np.ndarray, reference: np.ndarray) -> dict:
     return {"rms": float(np.sqrt(np.mean(err * err))), "max": float(np.max(np.abs(err)))}
 
 
+def reference_gap(reynolds: int) -> dict:
+    """Ghia's table against the spectral one at the same points: {"u": {rms, max}, "v": {rms, max}}."""
+    ghia, spectral = ghia_centrelines(reynolds), spectral_centrelines(reynolds)
+    return {"u": _line_errors(ghia["u"], spectral["u"]), "v": _line_errors(ghia["v"], spectral["v"])}
+
+
 def compare_cavity(run, reynolds: int | None = None, *, reference: dict | None = None) -> dict:
     """Centreline report of a cavity run (see the module docstring); JSON-serialisable.
 
@@ -88,20 +101,37 @@ def compare_cavity(run, reynolds: int | None = None, *, reference: dict | None =
         float(np.sqrt((x1 - x0) * (y1 - y0) / positions.shape[0]))
     h = 0.5 * SUPPORT * dy
     tree = cKDTree(positions)
-
-    # u on x = mid against Ghia's y; v on y = mid against Ghia's x
     x_mid, y_mid = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
-    y_pts = y0 + ref["y"] * (y1 - y0)
-    x_pts = x0 + ref["x"] * (x1 - x0)
-    u_line = mls_interpolate(np.column_stack([np.full_like(y_pts, x_mid), y_pts]), positions, velocity[:, 0], h,
-                             tree) / lid
-    v_line = mls_interpolate(np.column_stack([x_pts, np.full_like(x_pts, y_mid)]), positions, velocity[:, 1], h,
-                             tree) / lid
-    tol_y, tol_x = _WALL_TOL * (y1 - y0), _WALL_TOL * (x1 - x0)
-    u_line = np.where(np.abs(y_pts - y1) <= tol_y, 1.0, np.where(np.abs(y_pts - y0) <= tol_y, 0.0, u_line))
-    v_line = np.where((np.abs(x_pts - x0) <= tol_x) | (np.abs(x_pts - x1) <= tol_x), 0.0, v_line)
-    if np.any(np.isnan(u_line)) or np.any(np.isnan(v_line)):
-        raise _error("cavity: the MLS fit failed at some centreline points (too few particles around them)")
+
+    def lines(table: dict) -> tuple[np.ndarray, np.ndarray]:
+        """u on x = mid at the table's y, v on y = mid at its x, over the lid speed (wall points: wall values)."""
+        y_pts = y0 + table["y"] * (y1 - y0)
+        x_pts = x0 + table["x"] * (x1 - x0)
+        u_line = mls_interpolate(np.column_stack([np.full_like(y_pts, x_mid), y_pts]), positions, velocity[:, 0],
+                                 h, tree) / lid
+        v_line = mls_interpolate(np.column_stack([x_pts, np.full_like(x_pts, y_mid)]), positions, velocity[:, 1],
+                                 h, tree) / lid
+        tol_y, tol_x = _WALL_TOL * (y1 - y0), _WALL_TOL * (x1 - x0)
+        u_line = np.where(np.abs(y_pts - y1) <= tol_y, 1.0, np.where(np.abs(y_pts - y0) <= tol_y, 0.0, u_line))
+        v_line = np.where((np.abs(x_pts - x0) <= tol_x) | (np.abs(x_pts - x1) <= tol_x), 0.0, v_line)
+        if np.any(np.isnan(u_line)) or np.any(np.isnan(v_line)):
+            raise _error("cavity: the MLS fit failed at some centreline points (too few particles around them)")
+        return u_line, v_line
+
+    u_line, v_line = lines(ref)
+    errors = {"u_centreline": _line_errors(u_line, ref["u"]), "v_centreline": _line_errors(v_line, ref["v"])}
+    centrelines = {"y": ref["y"].tolist(), "u": u_line.tolist(), "u_ghia": ref["u"].tolist(),
+                   "x": ref["x"].tolist(), "v": v_line.tolist(), "v_ghia": ref["v"].tolist()}
+    spectral = None
+    if reference is None and int(reynolds) in spectral_reynolds():
+        table = spectral_centrelines(int(reynolds))
+        u_spec, v_spec = lines(table)
+        errors["u_centreline_spectral"] = _line_errors(u_spec, table["u"])
+        errors["v_centreline_spectral"] = _line_errors(v_spec, table["v"])
+        centrelines.update({"y_spectral": table["y"].tolist(), "u_spectral": table["u"].tolist(),
+                            "x_spectral": table["x"].tolist(), "v_spectral": table["v"].tolist()})
+        spectral = {"source": SPECTRAL_SOURCE,
+                    "ghia_against_spectral": reference_gap(int(reynolds))}
     # the same lines, densely, for plotting (end points = wall values)
     s = np.linspace(0.0, 1.0, DENSE_POINTS)
     ys, xs = y0 + s * (y1 - y0), x0 + s * (x1 - x0)
@@ -115,9 +145,9 @@ def compare_cavity(run, reynolds: int | None = None, *, reference: dict | None =
         "reynolds_case": _case_reynolds_or_none(case),
         "lid_speed": lid,
         "bounds": [[x0, x1], [y0, y1]],
-        "errors": {"u_centreline": _line_errors(u_line, ref["u"]), "v_centreline": _line_errors(v_line, ref["v"])},
-        "centrelines": {"y": ref["y"].tolist(), "u": u_line.tolist(), "u_ghia": ref["u"].tolist(),
-                        "x": ref["x"].tolist(), "v": v_line.tolist(), "v_ghia": ref["v"].tolist()},
+        "errors": errors,
+        "centrelines": centrelines,
+        "spectral_reference": spectral,
         "centrelines_dense": {"s": s.tolist(), "u": u_dense.tolist(), "v": v_dense.tolist()},
         "normalisation": "velocities over the lid speed, coordinates over the side; rms and max over Ghia's 17 "
                          "points per centreline (wall points take the wall value); particle velocity at the points "
@@ -168,6 +198,8 @@ def plot_cavity(path, report: dict, fields: dict, title: str):
         ax.plot(dense["u"], dense["s"], "-", color="tab:blue", label="SPH-ALE-MOOD")
     ax.plot(c["u"], c["y"], ".", color="tab:blue", ms=4)
     ax.plot(c["u_ghia"], c["y"], "ks", mfc="none", ms=5, label="Ghia et al. (1982)")
+    if "u_spectral" in c:
+        ax.plot(c["u_spectral"], c["y_spectral"], "r+", ms=6, label="Botella & Peyret (1998)")
     ax.set_xlabel("u / U on x = 0.5")
     ax.set_ylabel("y / L")
     ax.set_title(f"rms {err['u_centreline']['rms']:.3e}, max {err['u_centreline']['max']:.3e}", fontsize=9)
@@ -176,6 +208,8 @@ def plot_cavity(path, report: dict, fields: dict, title: str):
         ax.plot(dense["s"], dense["v"], "-", color="tab:blue", label="SPH-ALE-MOOD")
     ax.plot(c["x"], c["v"], ".", color="tab:blue", ms=4)
     ax.plot(c["x"], c["v_ghia"], "ks", mfc="none", ms=5, label="Ghia et al. (1982)")
+    if "v_spectral" in c:
+        ax.plot(c["x_spectral"], c["v_spectral"], "r+", ms=6, label="Botella & Peyret (1998)")
     ax.set_xlabel("x / L")
     ax.set_ylabel("v / U on y = 0.5")
     ax.set_title(f"rms {err['v_centreline']['rms']:.3e}, max {err['v_centreline']['max']:.3e}", fontsize=9)

@@ -11,34 +11,24 @@ side, velocities in units of the lid speed). 17 points per line, wall points inc
 """
 from __future__ import annotations
 
-import csv
-import io
-from importlib import resources
-
-import numpy as np
+from .tables import read_table
 
 U_TABLE = "ghia1982_u_vertical_centerline.csv"
 V_TABLE = "ghia1982_v_horizontal_centerline.csv"
 
 
-def _read(name: str) -> tuple[list[str], np.ndarray]:
-    text = resources.files("sphale_cli.reference").joinpath("data", name).read_text(encoding="utf-8")
-    rows = [row for row in csv.reader(io.StringIO(text)) if row and not row[0].lstrip().startswith("#")]
-    return [h.strip() for h in rows[0]], np.array([[float(v) for v in row] for row in rows[1:]])
-
-
 def available_reynolds() -> list[int]:
     """The Reynolds numbers present in both tables."""
-    u_head, _ = _read(U_TABLE)
-    v_head, _ = _read(V_TABLE)
+    u_head, _ = read_table(U_TABLE)
+    v_head, _ = read_table(V_TABLE)
     common = set(u_head[1:]) & set(v_head[1:])
     return sorted(int(h[2:]) for h in common if h.startswith("Re"))
 
 
 def ghia_centrelines(reynolds: int) -> dict:
     """{"y", "u"}: u/U on x = 0.5 against y; {"x", "v"}: v/U on y = 0.5 against x (numpy arrays)."""
-    u_head, u_data = _read(U_TABLE)
-    v_head, v_data = _read(V_TABLE)
+    u_head, u_data = read_table(U_TABLE)
+    v_head, v_data = read_table(V_TABLE)
     column = f"Re{int(reynolds)}" if float(reynolds) == int(reynolds) else None
     if column is None or column not in u_head or column not in v_head:
         raise ValueError(f"Ghia et al. (1982) tables: no Re = {reynolds}; available: "
