@@ -65,7 +65,17 @@ def _describe(case, n_particles: int) -> Table:
     table.add_row("mood", ("on: " + ", ".join(d for d, on in (("PAD", mood.pad), ("NAD", mood.nad)) if on)
                            + f" (abs {mood.nad_absolute:g} x {mood.nad_scale}, rel {mood.nad_relative:g})")
                   if mood.enabled else "off")
-    table.add_row("time", f"0 -> {case.time.end:g} s, CFL {case.time.cfl}, {case.time.integrator}")
+    start = "0"
+    if case.initial.kind == "snapshot":
+        from .problems.snapshot import run_file, start_time
+        init = case.initial
+        begins = start_time(init.run, init.index, init.mode)
+        start = "?" if begins is None else f"{begins:g}"  # validate checks the case, not the run it starts from
+        where = f"snapshot {init.index} of {run_file(init.run)}"
+        table.add_row("initial", f"{where} ({init.mode}: " + ("the clock goes on" if init.mode == "resume" else
+                                 "mapped onto this layout, the clock from 0") +
+                      (")" if begins is not None else "; no such run file or snapshot yet)"))
+    table.add_row("time", f"{start} -> {case.time.end:g} s, CFL {case.time.cfl}, {case.time.integrator}")
     every = f"every {case.output.every:g} s" if case.output.every else "start and end"
     table.add_row("output", f"{case.output_directory()} ({', '.join(case.output.formats)}), {every}")
     table.add_row("reference", case.reference.kind)

@@ -87,3 +87,20 @@ def test_resume_needs_the_same_particle_count_and_never_its_own_directory(tmp_pa
     with pytest.raises(CaseError) as error:
         cavity(tmp_path, "first", initial={"kind": "snapshot", "run": str(tmp_path / "first" / "run.h5")})
     assert "own output directory" in str(error.value)
+
+
+def test_validate_says_where_a_snapshot_start_begins_its_clock(tmp_path):
+    from typer.testing import CliRunner
+    from sphale_cli.cli import app
+    run(cavity(tmp_path, "first", end=0.1))
+    runner = CliRunner()
+    for mode, begins in (("resume", "0.1 -> 0.2 s"), ("map", "0 -> 0.2 s")):
+        case = cavity(tmp_path, "second", initial={"kind": "snapshot", "run": str(tmp_path / "first"), "mode": mode})
+        path = tmp_path / f"{mode}.toml"
+        path.write_text(case_to_toml(case))
+        result = runner.invoke(app, ["validate", str(path)], terminal_width=200)
+        assert result.exit_code == 0 and begins in result.output and f"({mode}:" in result.output
+    missing = tmp_path / "missing.toml"
+    missing.write_text(case_to_toml(cavity(tmp_path, "third", initial={"kind": "snapshot", "run": str(tmp_path)})))
+    result = runner.invoke(app, ["validate", str(missing)], terminal_width=200)
+    assert result.exit_code == 0 and "? -> 0.2 s" in result.output and "no such run file" in result.output

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io import RUN_H5, read_snapshot
+from ..io import RUN_H5, read_snapshot, read_snapshot_times
+from ..io.hdf5 import snapshot_position
 from ..mls_sampling import mls_interpolate
 
 
@@ -33,6 +34,18 @@ def run_file(run: str) -> Path:
     """initial.run names a run directory or its run.h5: the run file either way."""
     path = Path(run)
     return path / RUN_H5 if path.is_dir() else path
+
+
+def start_time(run: str, index: int, mode: str) -> float | None:
+    """The clock a snapshot start begins at, from the run file's attributes alone: 0 for mode = 'map', the
+    snapshot's time for 'resume'; None where the run file or the snapshot is not there (yet)."""
+    path = run_file(run)
+    try:
+        times = read_snapshot_times(path)
+        resumed = times[snapshot_position(len(times), index, path)][1]
+    except (OSError, ValueError, IndexError, KeyError):
+        return None
+    return resumed if mode == "resume" else 0.0
 
 
 def snapshot_start(run: str, index: int, mode: str, x: np.ndarray, V: np.ndarray,
