@@ -194,3 +194,26 @@ def test_reproduce_also_names_a_missing_case_file(tmp_path):
     with pytest.raises(SystemExit) as stop:
         main(["--also", "no_such_case", "--runs", str(tmp_path / "runs"), "--report", str(tmp_path / "v.md")])
     assert stop.value.code == 2
+
+
+def test_reproduce_names_the_run_that_stands_in_for_a_missing_paper_case(tmp_path):
+    from sphale_cli.reproduce import render, stand_ins
+    cases = tmp_path / "cases"
+    cases.mkdir()
+    paper = Path("cases/cavity_re1000.toml").read_text()
+    (cases / "cavity_re1000.toml").write_text(paper)
+    shutil.copy("cases/cavity_re1000_from_re400.toml", cases)
+    other_fluid = Path("cases/cavity_re1000_from_re400.toml").read_text().replace("viscosity = 0.001",
+                                                                                   "viscosity = 0.002")
+    (cases / "cavity_re500_from_re400.toml").write_text(other_fluid)
+    assert stand_ins(["cavity_re1000", "couette_re1000"], ["cavity_re500_from_re400", "cavity_re1000_from_re400"],
+                     cases) == {"cavity_re1000": "cavity_re1000_from_re400"}
+    plot = tmp_path / "p.png"
+    plot.write_bytes(b"png")
+    report = {"status": "steady", "particles": 1, "time": 1.0, "reference": "ghia1982", "plot": plot,
+              "message": "steady", "errors": {}, "normalisation": "-",
+              "cost": {"steps": 1, "solve_seconds": 1.0, "particle_steps_per_second": 1.0}}
+    (tmp_path / "figures").mkdir()
+    text = render({"cavity_re1000_from_re400": report}, {}, tmp_path / "figures", tmp_path / "v.md",
+                  {"cavity_re1000": "cavity_re1000_from_re400"})
+    assert "cavity_re1000 (here as cavity_re1000_from_re400: the same case" in text
