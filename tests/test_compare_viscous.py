@@ -280,3 +280,15 @@ def test_the_validation_report_states_how_far_ghia_is_from_the_spectral_solution
     gap = report["spectral_reference"]["ghia_against_spectral"]
     assert "u_centreline_spectral" in text and "Botella & Peyret (1998)" in text
     assert f"{gap['v']['rms']:.2e} on v" in text
+
+
+def test_compare_prints_the_spectral_rows_and_how_far_ghia_is_from_them():
+    from sphale_cli.cli import _print_report, console
+    report = compare_cavity(_cavity_run(_cavity_case(reynolds=1000.0)))
+    report.update({"case": "cavity_re1000", "reference": "ghia1982", "time": 500.0, "particles": 900,
+                   "cost": {"solve_seconds": None}})
+    with console.capture() as printed:
+        _print_report(report)
+    text = printed.get()
+    gap = report["spectral_reference"]["ghia_against_spectral"]
+    assert "v_centreline_spectral" in text and f"{gap['v']['rms']:.2e} (v)" in text
