@@ -131,6 +131,13 @@ def _error_rows(errors: dict) -> list[str]:
     return rows
 
 
+def _slip_rows(report: dict) -> list[str]:
+    slip = report.get("wall_slip")
+    if not slip:
+        return []
+    return ["| wall_slip | " + ", ".join(f"{wall} {value:.3e}" for wall, value in slip.items()) + " |"]
+
+
 def render(reports: dict[str, dict], failures: dict[str, str], figures: Path, report_path: Path,
            stand_in: dict[str, str] | None = None) -> str:
     lines = ["# Validation: the paper's cases against their references", "",
@@ -162,7 +169,7 @@ def render(reports: dict[str, dict], failures: dict[str, str], figures: Path, re
             lines += [f"Started from a snapshot of `{source['run']}` (this run's solve: {own:.0f} s{cost}).", ""]
         lines += [
                   f"![{name}]({figure.relative_to(report_path.parent).as_posix()})", "",
-                  "| variable | errors |", "|---|---|", *_error_rows(r["errors"]), "",
+                  "| variable | errors |", "|---|---|", *_error_rows(r["errors"]), *_slip_rows(r), "",
                   f"Norms: {r['normalisation']}."]
         if r.get("spectral_reference"):
             gap = r["spectral_reference"]["ghia_against_spectral"]

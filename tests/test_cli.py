@@ -196,6 +196,22 @@ def test_reproduce_also_names_a_missing_case_file(tmp_path):
     assert stop.value.code == 2
 
 
+def _rendered_report(tmp_path, **extra):
+    plot = tmp_path / "p.png"
+    plot.write_bytes(b"png")
+    (tmp_path / "figures").mkdir(exist_ok=True)
+    return {"status": "steady", "particles": 1, "time": 1.0, "reference": "ghia1982", "plot": plot,
+            "message": "steady", "errors": {}, "normalisation": "-",
+            "cost": {"steps": 1, "solve_seconds": 1.0, "particle_steps_per_second": 1.0}, **extra}
+
+
+def test_the_validation_report_tabulates_a_channel_runs_wall_slip(tmp_path):
+    from sphale_cli.reproduce import render
+    report = _rendered_report(tmp_path, wall_slip={"bottom": 1.5e-8, "top": -2.5e-8})
+    text = render({"couette_re1000": report}, {}, tmp_path / "figures", tmp_path / "v.md")
+    assert "| wall_slip | bottom 1.500e-08, top -2.500e-08 |" in text
+
+
 def test_reproduce_names_the_run_that_stands_in_for_a_missing_paper_case(tmp_path):
     from sphale_cli.reproduce import render, stand_ins
     cases = tmp_path / "cases"
@@ -208,12 +224,7 @@ def test_reproduce_names_the_run_that_stands_in_for_a_missing_paper_case(tmp_pat
     (cases / "cavity_re500_from_re400.toml").write_text(other_fluid)
     assert stand_ins(["cavity_re1000", "couette_re1000"], ["cavity_re500_from_re400", "cavity_re1000_from_re400"],
                      cases) == {"cavity_re1000": "cavity_re1000_from_re400"}
-    plot = tmp_path / "p.png"
-    plot.write_bytes(b"png")
-    report = {"status": "steady", "particles": 1, "time": 1.0, "reference": "ghia1982", "plot": plot,
-              "message": "steady", "errors": {}, "normalisation": "-",
-              "cost": {"steps": 1, "solve_seconds": 1.0, "particle_steps_per_second": 1.0}}
-    (tmp_path / "figures").mkdir()
+    report = _rendered_report(tmp_path)
     text = render({"cavity_re1000_from_re400": report}, {}, tmp_path / "figures", tmp_path / "v.md",
                   {"cavity_re1000": "cavity_re1000_from_re400"})
     assert "cavity_re1000 (here as cavity_re1000_from_re400: the same case" in text
