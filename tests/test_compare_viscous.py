@@ -88,7 +88,16 @@ def test_couette_parameters_from_keywords_match_the_case():
     assert wrong["errors"]["velocity"]["Linf"] > 0.1
 
 
-def test_poiseuille_exact_run_and_parabolic_wall_slip():
+def test_wall_slip_extrapolation_is_third_order_on_a_cubic_wall_layer():
+    """u = (y/L)^3 near the bottom wall: the parabola through rows at dy/2, 3dy/2, 5dy/2 misses u(0) = 0 by
+    -(0 - dy/2)(0 - 3dy/2)(0 - 5dy/2) / L^3 = (15/8) (dy/L)^3, over the peak speed 1 (Couette, plate at 1)."""
+    case = _channel_case()
+    run = _channel_run(case, lambda y, t: y ** 3, [1e4])
+    dy = 1.0 / 40
+    assert compare_channel(run, "couette")["wall_slip"]["bottom"] == pytest.approx(15.0 / 8.0 * dy ** 3, rel=1e-9)
+
+
+def test_poiseuille_exact_run_and_no_wall_slip():
     fx = 0.8
     case = _channel_case(fx=fx)
     run = _channel_run(case, lambda y, t: poiseuille_velocity(y, t, 1.0, fx, NU), POISEUILLE_TIMES)
@@ -98,12 +107,10 @@ def test_poiseuille_exact_run_and_parabolic_wall_slip():
     assert report["errors"]["velocity"]["Linf"] < 1e-10
     for prof in report["profiles"]:
         assert prof["Linf"] < 1e-10
-    # rows at dy/2 and 3dy/2 from the wall: the linear extrapolation of A y (L - y) to the wall
-    # misses by -A (0 - dy/2)(0 - 3dy/2) = -(3/4) A dy^2, i.e. it gives +(3/4) A dy^2; over the peak A L^2/4
-    dy = 1.0 / 40
-    expected = 3.0 * dy ** 2
-    assert report["wall_slip"]["bottom"] == pytest.approx(expected, rel=1e-9)
-    assert report["wall_slip"]["top"] == pytest.approx(expected, rel=1e-9)
+    # the parabola through the three rows nearest each wall is the profile itself: no slip to round-off
+    # (the straight line through two would give 3 dy^2 / L^2 = 1.9e-3 at dy = L/40)
+    assert abs(report["wall_slip"]["bottom"]) < 1e-12
+    assert abs(report["wall_slip"]["top"]) < 1e-12
 
 
 def test_perturbed_channel_gives_the_expected_errors(tmp_path):

@@ -61,21 +61,35 @@ def test_taylor_green_order_holds_to_dx_100(tmp_path, taylor_green):
     assert order >= 2.5, order  # measured 3.83
 
 
+def _slip_of_the_series(params: dict, rows: int, t: float) -> dict:
+    """What the no-slip check gives for the exact solution at the particle rows: its own extrapolation error."""
+    from sphale_cli.reference.analytic import couette_velocity, poiseuille_velocity
+    L = params["L"]
+    y = (np.arange(rows) + 0.5) * L / rows
+    if params["flow"] == "couette":
+        u, walls = couette_velocity(y, t, L, params["plate_velocity"], params["nu"]), (0.0, params["plate_velocity"])
+    else:
+        u, walls = poiseuille_velocity(y, t, L, params["fx"], params["nu"]), (0.0, 0.0)
+    at_wall = (np.polyval(np.polyfit(y[:3], u[:3], 2), 0.0), np.polyval(np.polyfit(y[-3:], u[-3:], 2), L))
+    return {side: (value - wall) / params["peak_speed"] for side, value, wall in zip(("bottom", "top"), at_wall, walls)}
+
+
 @pytest.mark.parametrize("flow", ["couette", "poiseuille"])
 def test_channel_flows_converge_to_their_series_with_no_slip(tmp_path, flow):
     """u(y, t = 1 s) against eq. 17 / eq. 18 at dx = L/20 and L/40: the error must fall at
     least at first order (the viscous operator is second order in the interior) and the
-    wall must hold: extrapolated to the wall the fluid moves with it, up to the linear
-    extrapolation's own error for a curved profile (3 dx^2/L^2 for the parabola)."""
+    wall must hold: the parabola through the three rows nearest each wall meets it where the
+    series' own parabola does, up to the row errors times the extrapolation's weights
+    (15/8, -5/4, 3/8 for rows at dy/2, 3dy/2, 5dy/2: 3.5 in all)."""
     errors = {}
     for rows in (20, 40):
         _, report = run_case(tmp_path / str(rows), f"cases/ci/{flow}_re10.toml", f"particles.count=[{rows // 2}, {rows}]",
                              "time.end=1.0", "output.every=0.5")
         errors[rows] = report["errors"]["velocity"]["Linf"]
-        slip = report["wall_slip"]
-        expected = 0.0 if flow == "couette" else 3.0 / rows ** 2
+        exact = _slip_of_the_series(report["parameters"], rows, report["time"])
         for side in ("bottom", "top"):
-            assert abs(slip[side] - expected) < 0.5 * 3.0 / rows ** 2 + 1e-4, (rows, side, slip[side], expected)
+            slip = report["wall_slip"][side]
+            assert abs(slip - exact[side]) <= 3.5 * errors[rows], (rows, side, slip, exact[side], errors[rows])
     order = math.log(errors[20] / errors[40]) / math.log(2.0)
     assert order >= 1.0, (errors, order)
     assert errors[40] < 0.01, errors

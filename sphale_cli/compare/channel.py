@@ -10,11 +10,12 @@ are evaluated at y - y0. Only the streamwise velocity u is compared.
   (Couette: |u_p|; Poiseuille: the steady centreline speed fx L^2/(8 nu)):
   L1 and L2 volume-weighted (uniform weights without a "volume" field), Linf the maximum.
   The final snapshot's go under "errors" -> "velocity".
-* No-slip check: the row means of the two rows nearest each wall, extrapolated linearly to
-  the wall, minus the wall velocity (0, or u_p for the Couette top plate), over the peak
-  speed; signed. An exactly linear profile gives 0; a parabola sampled at rows dy/2 and
-  3 dy/2 from the wall gives its O(dy^2) interpolation error (3 dy^2/L^2 for the steady
-  Poiseuille profile), so the check is meaningful to that order only.
+* No-slip check: the row means of the three rows nearest each wall, extrapolated to the wall
+  by the parabola through them (the two rows' straight line where a channel has only two),
+  minus the wall velocity (0, or u_p for the Couette top plate), over the peak speed; signed.
+  The steady Couette and Poiseuille profiles give exactly 0, and a smooth profile its
+  O(dy^3) extrapolation error. (The straight line through two rows would miss the steady
+  Poiseuille parabola by 3 dy^2/L^2, 1.9e-3 at dy = L/40, and hide any smaller slip.)
 """
 from __future__ import annotations
 
@@ -114,8 +115,16 @@ def _rows(y: np.ndarray, u: np.ndarray, y0: float, dy: float, L: float) -> dict:
     return {"y": y_mean, "u": u_mean, "u_spread": (u_max - u_min)[present], "count": count}
 
 
-def _extrapolate(y_a: float, u_a: float, y_b: float, u_b: float, y_wall: float) -> float:
-    return u_a + (u_b - u_a) * (y_wall - y_a) / (y_b - y_a)
+def _extrapolate(ys, us, y_wall: float) -> float:
+    """The Lagrange polynomial through the points (ys, us), at y_wall."""
+    total = 0.0
+    for k, (y_k, u_k) in enumerate(zip(ys, us)):
+        weight = 1.0
+        for m, y_m in enumerate(ys):
+            if m != k:
+                weight *= (y_wall - y_m) / (y_k - y_m)
+        total += weight * u_k
+    return total
 
 
 def _slip(rows: dict, params: dict) -> dict:
@@ -125,8 +134,9 @@ def _slip(rows: dict, params: dict) -> dict:
     bottom_wall, top_wall = _wall_velocities(params)
     y_bottom, y_top = params["y0"], params["y0"] + params["L"]
     peak = params["peak_speed"]
-    return {"bottom": float((_extrapolate(y[0], u[0], y[1], u[1], y_bottom) - bottom_wall) / peak),
-            "top": float((_extrapolate(y[-1], u[-1], y[-2], u[-2], y_top) - top_wall) / peak)}
+    rows_used = min(3, y.size)
+    return {"bottom": float((_extrapolate(y[:rows_used], u[:rows_used], y_bottom) - bottom_wall) / peak),
+            "top": float((_extrapolate(y[-rows_used:], u[-rows_used:], y_top) - top_wall) / peak)}
 
 
 def compare_channel(run, flow: str, *, plate_velocity: float | None = None, fx: float | None = None,
@@ -161,8 +171,8 @@ def compare_channel(run, flow: str, *, plate_velocity: float | None = None, fx: 
             "normalisation": (f"streamwise velocity u against eq. {'17' if params['flow'] == 'couette' else '18'}; "
                               "L1/L2 volume-weighted and Linf over all particles, divided by the peak speed ("
                               + ("|u_p|" if params["flow"] == "couette" else "fx L^2/(8 nu)")
-                              + "); wall_slip: two nearest rows extrapolated linearly to each wall, minus the wall "
-                                "velocity, over the peak speed; v_max: max |v| over the peak speed")}
+                              + "); wall_slip: the parabola through the three nearest rows at each wall, minus the "
+                                "wall velocity, over the peak speed; v_max: max |v| over the peak speed")}
 
 
 def plot_channel(path, report: dict, title: str, max_curves: int = 12):
