@@ -71,10 +71,9 @@ def _describe(case, n_particles: int) -> Table:
         init = case.initial
         begins = start_time(init.run, init.index, init.mode)
         start = "?" if begins is None else f"{begins:g}"  # validate checks the case, not the run it starts from
-        where = f"snapshot {init.index} of {run_file(init.run)}"
-        table.add_row("initial", f"{where} ({init.mode}: " + ("the clock goes on" if init.mode == "resume" else
-                                 "mapped onto this layout, the clock from 0") +
-                      (")" if begins is not None else "; no such run file or snapshot yet)"))
+        how = "the clock goes on" if init.mode == "resume" else "mapped onto this layout, the clock from 0"
+        absent = "" if begins is not None else "; no such run file or snapshot yet"
+        table.add_row("initial", f"snapshot {init.index} of {run_file(init.run)} ({init.mode}: {how}{absent})")
     table.add_row("time", f"{start} -> {case.time.end:g} s, CFL {case.time.cfl}, {case.time.integrator}")
     every = f"every {case.output.every:g} s" if case.output.every else "start and end"
     table.add_row("output", f"{case.output_directory()} ({', '.join(case.output.formats)}), {every}")

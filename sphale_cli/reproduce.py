@@ -66,16 +66,16 @@ def stand_ins(missing: list[str], extra: list[str], cases_dir: Path) -> dict[str
     """For each missing paper case, an extra case that is the same case started otherwise (a snapshot), if any."""
     from .case import load_case
 
+    snapshot_starts = {other: _physics(case) for other in extra
+                       if (case := load_case(cases_dir / f"{other}.toml")).initial.kind == "snapshot"}
     found = {}
     for name in missing:
         if not (cases_dir / f"{name}.toml").is_file():
             continue
         physics = _physics(load_case(cases_dir / f"{name}.toml"))
-        for other in extra:
-            other_case = load_case(cases_dir / f"{other}.toml")
-            if other_case.initial.kind == "snapshot" and _physics(other_case) == physics:
-                found[name] = other
-                break
+        match = next((other for other, theirs in snapshot_starts.items() if theirs == physics), None)
+        if match is not None:
+            found[name] = match
     return found
 
 

@@ -74,9 +74,8 @@ def _line_errors(numeric: np.ndarray, reference: np.ndarray) -> dict:
     return {"rms": float(np.sqrt(np.mean(err * err))), "max": float(np.max(np.abs(err)))}
 
 
-def reference_gap(reynolds: int) -> dict:
+def reference_gap(ghia: dict, spectral: dict) -> dict:
     """Ghia's table against the spectral one at the same points: {"u": {rms, max}, "v": {rms, max}}."""
-    ghia, spectral = ghia_centrelines(reynolds), spectral_centrelines(reynolds)
     return {"u": _line_errors(ghia["u"], spectral["u"]), "v": _line_errors(ghia["v"], spectral["v"])}
 
 
@@ -125,13 +124,14 @@ def compare_cavity(run, reynolds: int | None = None, *, reference: dict | None =
     spectral = None
     if reference is None and int(reynolds) in spectral_reynolds():
         table = spectral_centrelines(int(reynolds))
-        u_spec, v_spec = lines(table)
+        at_ghias_points = np.array_equal(table["y"], ref["y"]) and np.array_equal(table["x"], ref["x"])
+        u_spec, v_spec = (u_line, v_line) if at_ghias_points else lines(table)
         errors["u_centreline_spectral"] = _line_errors(u_spec, table["u"])
         errors["v_centreline_spectral"] = _line_errors(v_spec, table["v"])
         centrelines.update({"y_spectral": table["y"].tolist(), "u_spectral": table["u"].tolist(),
                             "x_spectral": table["x"].tolist(), "v_spectral": table["v"].tolist()})
         spectral = {"source": SPECTRAL_SOURCE,
-                    "ghia_against_spectral": reference_gap(int(reynolds))}
+                    "ghia_against_spectral": reference_gap(ref, table)}
     # the same lines, densely, for plotting (end points = wall values)
     s = np.linspace(0.0, 1.0, DENSE_POINTS)
     ys, xs = y0 + s * (y1 - y0), x0 + s * (x1 - x0)
