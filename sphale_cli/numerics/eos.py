@@ -29,6 +29,12 @@ def tait_pressure_and_sound_speed(rho, params):
     """Both with one power: c^2 = dp/drho = c0^2 (rho/rho0)^(gamma - 1)."""
     rho0, c0, gamma, p0 = params[0], params[1], params[2], params[3]
     ratio = rho / rho0
+    if gamma == 7.0:
+        # water, and every case here: the products numba's integer power forms (ratio^7 = ratio^3 ratio^4),
+        # without its loop; 16% off the 2D pair-flux kernel
+        square = ratio * ratio
+        cube = ratio * square
+        return rho0 * c0 * c0 / gamma * (cube * (square * square) - 1.0) + p0, c0 * cube
     ig = int(gamma)
     if ig == gamma and 0 < ig <= 16:
         power = ratio ** ig  # repeated multiplication: several times cheaper than pow()
