@@ -1193,6 +1193,7 @@ def test_pair_fluxes_reproduce_the_per_row_evaluation_exactly(monkeypatch, case_
     monkeypatch.setattr(integrate, "compute_rates", both_paths)
     sim = assemble(load_case(CASES / case_file, overrides))
     integrator, state = sim.integrator, sim.initial
+    integrator.plane_tait = False  # the generic kernels (the fast path is held to them in test_plane_tait.py)
     for _ in range(2):
         state, _ = integrator.step(state, 0.5 * integrator.stable_dt(state, 0.4, 0.125))
     assert len(checked) == 6

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 
@@ -104,25 +105,42 @@ def extend_fields(ghosts: Ghosts, prim, U, V, p, c, energy: bool, bend: np.ndarr
             np.concatenate([p, p[src]]), np.concatenate([c, c[src]]))
 
 
-def _ghost_slopes(ghosts: Ghosts, grad, hess, velocity_sign, n_velocity_start):
-    src = ghosts.source
-    dim = ghosts.position.shape[1]
-    var_sign = np.ones((src.size, grad.shape[1]))
-    var_sign[:, n_velocity_start:n_velocity_start + dim] = velocity_sign
-    grad_g = grad[src] * var_sign[:, :, None] * ghosts.reflect[:, None, :]
-    if hess.shape[2] == 0:
-        hess_g = hess[src]
-    else:
-        pair = (np.ones((src.size, 1)) if dim == 1 else
-                np.column_stack([np.ones(src.size), ghosts.reflect[:, 0] * ghosts.reflect[:, 1], np.ones(src.size)]))
-        hess_g = hess[src] * var_sign[:, :, None] * pair[:, None, :]
-    return grad_g, hess_g
+@nb.njit(cache=True, parallel=True)
+def _reflect_slopes(source, reflect, velocity_sign, grad, hess, grad_out, hess_out, first_row):
+    """grad_out / hess_out rows first_row + g: ghost g's derivatives by the chain rule through its reflection,
+    the velocity columns 1..D also times velocity_sign[g, a] (the image's sign of velocity component a)."""
+    dim = reflect.shape[1]
+    m = grad.shape[1]
+    nh = hess.shape[2]
+    for g in nb.prange(source.size):
+        f = source[g]
+        row = first_row + g
+        for v in range(m):
+            s = velocity_sign[g, v - 1] if 1 <= v <= dim else 1.0
+            for a in range(dim):
+                grad_out[row, v, a] = grad[f, v, a] * s * reflect[g, a]
+            if nh == 1:
+                hess_out[row, v, 0] = hess[f, v, 0] * s
+            elif nh == 3:
+                hess_out[row, v, 0] = hess[f, v, 0] * s
+                hess_out[row, v, 1] = hess[f, v, 1] * s * (reflect[g, 0] * reflect[g, 1])
+                hess_out[row, v, 2] = hess[f, v, 2] * s
 
 
-def extend_slopes(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray, n_velocity_start: int = 1):
-    """MLS derivatives of the ghosts by the chain rule through their reflection."""
-    grad_g, hess_g = _ghost_slopes(ghosts, grad, hess, ghosts.sign[:, None], n_velocity_start)
-    return np.concatenate([grad, grad_g]), np.concatenate([hess, hess_g])
+def fill_ghost_slopes(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray, n: int) -> None:
+    """In place: rows n.. of grad and hess (fluid rows first, then one per ghost) become the ghosts' MLS
+    derivatives by the chain rule through their reflection."""
+    velocity_sign = np.repeat(ghosts.sign[:, None], ghosts.position.shape[1], axis=1)
+    _reflect_slopes(ghosts.source, ghosts.reflect, velocity_sign, grad, hess, grad, hess, n)
+
+
+def extend_slopes(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray):
+    """MLS derivatives of the fluid (grad, hess) followed by the ghosts' rows."""
+    n = grad.shape[0]
+    grad_all = np.concatenate([grad, np.empty((ghosts.count,) + grad.shape[1:])])
+    hess_all = np.concatenate([hess, np.empty((ghosts.count,) + hess.shape[1:])])
+    fill_ghost_slopes(ghosts, grad_all, hess_all, n)
+    return grad_all, hess_all
 
 
 def slip_images(ghosts: Ghosts, prim: np.ndarray, grad: np.ndarray, hess: np.ndarray):
@@ -132,7 +150,9 @@ def slip_images(ghosts: Ghosts, prim: np.ndarray, grad: np.ndarray, hess: np.nda
     dim = ghosts.position.shape[1]
     prim_s = prim[src].copy()
     prim_s[:, 1:1 + dim] = ghosts.slip_offset + ghosts.reflect * prim[src, 1:1 + dim]
-    grad_s, hess_s = _ghost_slopes(ghosts, grad, hess, ghosts.reflect, 1)
+    grad_s = np.empty((src.size,) + grad.shape[1:])
+    hess_s = np.empty((src.size,) + hess.shape[1:])
+    _reflect_slopes(src, ghosts.reflect, ghosts.reflect, grad, hess, grad_s, hess_s, 0)
     return prim_s, grad_s, hess_s
 
 

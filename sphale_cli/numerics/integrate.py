@@ -13,8 +13,9 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
-from .eos import STIFFENED
-from .ghosts import (Ghosts, Wall, bent_slopes, carried_gradients, extend_fields, extend_slopes, make_ghosts,
+from . import plane_tait
+from .eos import STIFFENED, TAIT
+from .ghosts import (Ghosts, Wall, bent_slopes, carried_gradients, extend_fields, fill_ghost_slopes, make_ghosts,
                      slip_images, wall_bend)
 from .mls import apply_operators, build_operators, hessians_at, n_hessian
 from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, keep_unsmooth, local_bounds, neighbourhood
@@ -223,6 +224,8 @@ class Integrator:
         for high, low in zip(mood.cascade, mood.cascade[1:]):
             self.next_order[high] = low
         self.with_hessian = self.top_order >= 3
+        # scalar kernels for the 2D Tait Eulerian scenes, bit-identical to the generic ones (plane_tait.py)
+        self.plane_tait = physics.dim == 2 and physics.eos_kind == TAIT and not physics.lagrangian
         damping = physics.viscous_damping * physics.viscosity if physics.viscous_operator == HESSIAN else 0.0
         self.physics_tuple = (physics.eos_kind, physics.eos, physics.lagrangian, physics.body_force,
                               physics.flux_kind, physics.mach_floor, self.top_order, damping)
@@ -324,20 +327,30 @@ class Integrator:
                 bend = wall_bend(ghosts, self._wall_hessian)
             if ghosts is not None:
                 prim, U_all, V_all, p, c = extend_fields(ghosts, prim, Uk, yk.V, p, c, self.energy, bend)
-            slopes = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, self.with_hessian)
+            hessian_viscosity = self.viscous and self.physics.viscous_operator == HESSIAN
+            velocity_hessian = None
+            rows = prim.shape[0]  # fluid, then ghosts: their rows are filled by the chain rule below
+            if self.plane_tait and self.with_hessian:
+                grad, hess, velocity_hessian = plane_tait.derivatives(
+                    geo.start, geo.index, geo.grad_w, geo.hess_w,
+                    geo.viscous_hess_w if hessian_viscosity else geo.hess_w, prim, hessian_viscosity, rows)
+            else:
+                grad, hess = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, self.with_hessian,
+                                             rows)
+            slopes = (grad, hess)
             if bend is not None:
-                self._wall_hessian = slopes[1][:, 1:1 + self.physics.dim].copy()
+                self._wall_hessian = hess[:n, 1:1 + self.physics.dim].copy()
             slip = self._no_slip_images
-            viscous_grad = slopes[0]
+            viscous_grad = grad
             if ghosts is not None:
-                slip = slip_images(ghosts, prim, *slopes)
+                slip = slip_images(ghosts, prim, grad, hess)
                 eq9_on_ghosts = self.viscous and self.physics.viscous_operator != HESSIAN
-                carried = carried_gradients(ghosts, *slopes) if eq9_on_ghosts or bend is not None else None
+                carried = carried_gradients(ghosts, grad, hess) if eq9_on_ghosts or bend is not None else None
                 if eq9_on_ghosts:
-                    viscous_grad = np.concatenate([slopes[0], carried])
-                slopes = extend_slopes(ghosts, *slopes)
+                    viscous_grad = np.concatenate([grad[:n], carried])
+                fill_ghost_slopes(ghosts, grad, hess, n)
                 if bend is not None:
-                    bent_slopes(ghosts, *slopes, n, carried)
+                    bent_slopes(ghosts, grad, hess, n, carried)
         ppd = np.where(geo.mls_ok, self.top_order, self.lowest_order).astype(np.int8)
         if ghosts is not None:
             ppd = np.concatenate([ppd, ppd[ghosts.source]])
@@ -351,9 +364,9 @@ class Integrator:
             with timer("viscous"):
                 correction = self._no_correction
                 if self.physics.viscous_operator == HESSIAN:
-                    d = self.physics.dim
-                    velocity = np.ascontiguousarray(prim[:, 1:1 + d])
-                    velocity_hessian = hessians_at(np.arange(n), geo.start, geo.index, geo.viscous_hess_w, velocity)
+                    if velocity_hessian is None:
+                        velocity = np.ascontiguousarray(prim[:, 1:1 + self.physics.dim])
+                        velocity_hessian = hessians_at(everyone, geo.start, geo.index, geo.viscous_hess_w, velocity)
                     hessian_viscous_rates(yk.V, prim, slopes[0], velocity_hessian, self.physics.viscosity,
                                           self.energy, self._dVU_viscous)
                 elif self.physics.viscous_operator == CORRECTED:
@@ -370,9 +383,14 @@ class Integrator:
             with timer(phase):
                 pairs = self._unsolved
                 if active is everyone and geo.mate is not None:
-                    pair_fluxes(ppd, geo.as_tuple(), fields, slopes, slip, self.physics_tuple, self._pair_flux)
+                    solve = plane_tait.pair_fluxes if self.plane_tait else pair_fluxes
+                    solve(ppd, geo.as_tuple(), fields, slopes, slip, self.physics_tuple, self._pair_flux)
                     pairs = (self._pair_flux, geo.mate)
-                compute_rates(active, ppd, geo.as_tuple(), fields, slopes, slip, self.physics_tuple, rates, pairs)
+                if self.plane_tait and pairs[0].shape[0] > 0:
+                    plane_tait.rates(active, geo.as_tuple(), fields, self.physics.body_force, rates, pairs)
+                else:
+                    compute_rates(active, ppd, geo.as_tuple(), fields, slopes, slip, self.physics_tuple, rates,
+                                  pairs)
                 if self.viscous:
                     add_rows(active, self._dVU, self._dVU_viscous)
                 _combine(active, a0, a1, dt, self.physics.lagrangian, y0.x, y0.V, y0.VU, yk.x, yk.V, yk.VU,

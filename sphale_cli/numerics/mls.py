@@ -136,8 +136,7 @@ def build_operators(start, disp, weight, self_weight, h, degree=2):
 
 
 @nb.njit(cache=True, parallel=True)
-def _apply(rows, start, index, grad_w, hess_w, field, with_gradient, with_hessian):
-    n = start.size - 1
+def _apply(rows, start, index, grad_w, hess_w, field, with_gradient, with_hessian, n):
     m = field.shape[1]
     dim = grad_w.shape[1]
     nh = hess_w.shape[1]
@@ -158,12 +157,15 @@ def _apply(rows, start, index, grad_w, hess_w, field, with_gradient, with_hessia
     return grad, hess
 
 
-def apply_operators(start, index, grad_w, hess_w, field, with_hessian):
-    """Gradients (N x m x D) and Hessians (N x m x nH) of the m columns of field."""
-    return _apply(np.arange(start.size - 1), start, index, grad_w, hess_w, field, True, with_hessian)
+def apply_operators(start, index, grad_w, hess_w, field, with_hessian, rows=None):
+    """Gradients (N x m x D) and Hessians (N x m x nH) of the m columns of field at the N particles with a
+    neighbour list; rows > N leaves room (zeros) after them, for the ghosts' derivatives."""
+    n = start.size - 1
+    return _apply(np.arange(n), start, index, grad_w, hess_w, field, True, with_hessian, n if rows is None else rows)
 
 
 def hessians_at(rows, start, index, hess_w, field):
     """Hessians (N x m x nH) of the columns of field at the listed rows only (zero elsewhere): MOOD's
     smooth-extremum test needs them around the few flagged particles, not everywhere."""
-    return _apply(np.asarray(rows, dtype=np.int64), start, index, hess_w[:, :0], hess_w, field, False, True)[1]
+    return _apply(np.asarray(rows, dtype=np.int64), start, index, hess_w[:, :0], hess_w, field, False, True,
+                  start.size - 1)[1]

@@ -67,13 +67,15 @@ def admissibility(i, VU, V, x, eos_kind, eos):
     return PAD_OK
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, parallel=True)
 def first_inadmissible(VU, V, x, eos_kind, eos):
     """(particle, PAD code) of the first inadmissible particle, or (-1, PAD_OK)."""
+    codes = np.empty(V.size, dtype=np.int64)
+    for i in nb.prange(V.size):
+        codes[i] = admissibility(i, VU, V, x, eos_kind, eos)
     for i in range(V.size):
-        code = admissibility(i, VU, V, x, eos_kind, eos)
-        if code != PAD_OK:
-            return i, code
+        if codes[i] != PAD_OK:
+            return i, codes[i]
     return -1, PAD_OK
 
 

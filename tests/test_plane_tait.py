@@ -1,0 +1,54 @@
+"""The 2D Tait fast path (numerics/plane_tait.py) is the generic kernels' arithmetic in scalars: the
+same states, bit for bit, on every kind of scene it serves."""
+import numpy as np
+import pytest
+
+from sphale_cli.assemble import assemble
+from sphale_cli.case import load_case
+
+SCENES = {
+    # walls, a moving lid, slip images, bent ghosts, the low-Mach flux with viscous damping, and MOOD
+    # dropping the lid corners to order 1 (mixed orders in the pair loop)
+    "cavity, MOOD on": ("cases/ci/cavity_re100.toml", ["particles.count=[12, 12]", "mood.enabled=true"]),
+    # the paper's scheme: plain Rusanov, eq. 9 viscous terms, straight ghosts
+    "cavity, the paper's scheme": ("cases/ci/cavity_re100.toml",
+                                   ["particles.count=[12, 12]", 'scheme.flux="rusanov"',
+                                    'scheme.viscous_operator="paper"', 'scheme.wall_extrapolation="linear"']),
+    # a body force, periodic in x
+    "poiseuille": ("cases/ci/poiseuille_re10.toml", ["particles.count=[8, 16]"]),
+    # periodic both ways, no walls, MOOD on
+    "taylor-green": ("cases/ci/taylor_green_re100_dx50.toml", ["particles.spacing=0.05"]),
+    # inviscid: no viscous Hessian in the fused derivative pass
+    "taylor-green, inviscid": ("cases/ci/taylor_green_re100_dx50.toml",
+                               ["particles.spacing=0.05", "fluid.viscosity=0.0", 'reference = { kind = "none" }']),
+}
+
+
+def advance(case_file, overrides, fast, steps=6):
+    case = load_case(case_file, overrides)
+    sim = assemble(case)
+    integrator, state = sim.integrator, sim.initial
+    assert integrator.plane_tait  # every scene here is one the fast path serves
+    integrator.plane_tait = fast
+    dt = integrator.stable_dt(state, case.time.cfl, case.time.viscous_cfl)
+    fallbacks = 0
+    for _ in range(steps):
+        state, report = integrator.step(state, dt)
+        fallbacks += report.fallbacks
+    return state.VU, fallbacks
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_the_fast_path_reproduces_the_generic_kernels_bit_for_bit(scene):
+    case_file, overrides = SCENES[scene]
+    fast, fast_fallbacks = advance(case_file, overrides, True)
+    generic, generic_fallbacks = advance(case_file, overrides, False)
+    assert np.array_equal(fast, generic)
+    assert fast_fallbacks == generic_fallbacks
+    if scene == "cavity, MOOD on":
+        assert fast_fallbacks > 0  # the mixed-order branches were exercised
+
+
+def test_scenes_off_the_fast_path_keep_the_generic_kernels():
+    for case_file in ("cases/ci/blast_radial.toml", "cases/ci/riemann_r1_strip.toml"):
+        assert not assemble(load_case(case_file)).integrator.plane_tait
