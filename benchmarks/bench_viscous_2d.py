@@ -8,7 +8,9 @@ loaded), with the solver phases apart, for:
   which computes no viscous term at all: the `viscous` column shows the saving; at 1/50
   also with the paper's scheme (Rusanov, eq. 9), to show what the quartic-Hessian viscous
   operator and the low-Mach flux cost;
-- the lid-driven cavity Re 100 at 50 x 50 and 100 x 100 (walls: ghost refresh included).
+- the lid-driven cavity Re 100 at 50 x 50 and 100 x 100 (walls: ghost refresh included), and at
+  100 x 100 also with the generic kernels in place of the 2D Tait fast path (numerics/plane_tait.py,
+  bit-identical), to show what the fast path saves.
 """
 from __future__ import annotations
 
@@ -32,13 +34,15 @@ RUNS = [
     ("  same, the paper's scheme", "cases/cavity_re100.toml",
      ["particles.count=[50, 50]", 'scheme.wall_extrapolation="linear"', "mood.enabled=true"] + PAPER_SCHEME),
     ("cavity Re100 100x100", "cases/cavity_re100.toml", []),
+    ("  same, generic kernels", "cases/cavity_re100.toml", [], False),
 ]
 
 
-def measure(case_file: str, overrides: list[str], steps: int) -> dict:
+def measure(case_file: str, overrides: list[str], steps: int, fast_path: bool = True) -> dict:
     case = load_case(case_file, overrides)
     sim = assemble(case)
     integrator, state = sim.integrator, sim.initial
+    integrator.plane_tait = integrator.plane_tait and fast_path
     integrator.step(state.copy(), integrator.stable_dt(state, case.time.cfl, case.time.viscous_cfl))
     integrator.timer.reset()
     tick = time.perf_counter()
@@ -56,8 +60,8 @@ def main() -> None:
     header = f"{'run':30} {'N':>6} {'s/step':>8} {'p-steps/s':>10} " + " ".join(f"{p[:13]:>13}" for p in PHASES)
     print(header)
     print("-" * len(header))
-    for label, case_file, overrides in RUNS:
-        r = measure(case_file, overrides, args.steps)
+    for label, case_file, overrides, *fast_path in RUNS:
+        r = measure(case_file, overrides, args.steps, *fast_path)
         print(f"{label:30} {r['n']:>6} {r['per_step']:>8.4f} {r['rate']:>10.3e} "
               + " ".join(f"{r['phases'][p]:>13.5f}" for p in PHASES), flush=True)
     print(f"phase columns: seconds per step; peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
