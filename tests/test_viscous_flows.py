@@ -150,6 +150,30 @@ def test_antisymmetric_ghosts_carry_a_linear_shear_through_the_wall():
     assert np.allclose(prim_all[len(x):, 1], a * geo.ghosts.position[:, 1], rtol=1e-12)
 
 
+def test_a_stiffened_gas_ghost_keeps_its_source_s_density_pressure_and_internal_energy():
+    """The mirror image changes the velocity only: rho, p, c and the internal energy rho E - rho |u|^2 / 2
+    are the source's, on plane-wall and corner ghosts alike, and the momentum is rho u_G."""
+    rng = np.random.default_rng(4)
+    x = rng.random((40, 2))
+    walls = [Wall(0, 0.0, 1.0, np.zeros(2)), Wall(1, 1.0, -1.0, np.array([1.0, 0.0]))]
+    ghosts = make_ghosts(x, walls, 0.3)
+    assert np.any(ghosts.normal_axis < 0)  # corner ghosts too
+    rho, velocity, internal = 1.0 + rng.random(40), rng.standard_normal((40, 2)), 2.0 + rng.random(40)
+    U = np.column_stack([rho, rho[:, None] * velocity, internal + 0.5 * rho * (velocity ** 2).sum(axis=1)])
+    p, c = rng.random(40), 1.0 + rng.random(40)
+    prim = np.column_stack([rho, velocity, p])
+    prim_all, U_all, V_all, p_all, c_all = extend_fields(ghosts, prim, U, np.ones(40), p, c, True)
+    src, g = ghosts.source, slice(40, None)
+    u_g = ghosts.offset + ghosts.sign[:, None] * velocity[src]
+    assert np.array_equal(prim_all[g, 0], rho[src]) and np.array_equal(p_all[g], p[src])
+    assert np.array_equal(c_all[g], c[src]) and np.array_equal(prim_all[g, 3], p[src])
+    assert np.array_equal(prim_all[g, 1:3], u_g)
+    assert np.allclose(U_all[g, 1:3], rho[src, None] * u_g, rtol=1e-15)
+    ghost_internal = U_all[g, 3] - 0.5 * U_all[g, 0] * (prim_all[g, 1:3] ** 2).sum(axis=1)
+    assert np.allclose(ghost_internal, internal[src], rtol=1e-13)
+    assert np.array_equal(prim_all[:40], prim) and np.array_equal(U_all[:40], U)
+
+
 def test_ghosts_exist_only_where_walls_do():
     x = np.random.default_rng(1).random((50, 2))
     assert make_ghosts(x, [], 0.2).count == 0

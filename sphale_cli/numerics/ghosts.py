@@ -86,23 +86,50 @@ def make_ghosts(x: np.ndarray, walls: list[Wall], reach: float) -> Ghosts:
     return Ghosts(*(np.concatenate(p) for p in zip(*parts)))
 
 
+@nb.njit(cache=True, parallel=True)
+def _ghost_fields(source, offset, sign, bend, prim, U, V, p, c, energy, prim_all, U_all, V_all, p_all, c_all):
+    """Rows n.. of the *_all arrays: each ghost's image of its source (see extend_fields)."""
+    n = prim.shape[0]
+    dim = offset.shape[1]
+    last = U.shape[1] - 1
+    bent = bend.shape[0] > 0
+    for g in nb.prange(source.size):
+        f = source[g]
+        row = n + g
+        for v in range(prim.shape[1]):
+            prim_all[row, v] = prim[f, v]
+        for a in range(dim):
+            velocity = offset[g, a] + sign[g] * prim[f, 1 + a]
+            if bent:
+                velocity += bend[g, a]
+            prim_all[row, 1 + a] = velocity
+        rho = prim_all[row, 0]
+        U_all[row, 0] = rho
+        for a in range(dim):
+            U_all[row, 1 + a] = rho * prim_all[row, 1 + a]
+        if energy:
+            momentum2 = 0.0
+            velocity2 = 0.0
+            for a in range(dim):
+                momentum2 += U[f, 1 + a] * U[f, 1 + a]
+                velocity2 += prim_all[row, 1 + a] * prim_all[row, 1 + a]
+            internal = U[f, last] - 0.5 * momentum2 / U[f, 0]
+            U_all[row, last] = internal + 0.5 * rho * velocity2
+        V_all[row] = V[f]
+        p_all[row] = p[f]
+        c_all[row] = c[f]
+
+
 def extend_fields(ghosts: Ghosts, prim, U, V, p, c, energy: bool, bend: np.ndarray | None = None):
     """Fluid rows followed by ghost rows for every per-particle array the kernels read
     (bend: a (G, D) velocity added to the ghosts, see wall_bend)."""
-    src = ghosts.source
-    dim = ghosts.position.shape[1]
-    prim_g = prim[src].copy()
-    prim_g[:, 1:1 + dim] = ghosts.offset + ghosts.sign[:, None] * prim[src, 1:1 + dim]
-    if bend is not None:
-        prim_g[:, 1:1 + dim] += bend
-    U_g = np.empty((src.size, U.shape[1]))
-    U_g[:, 0] = prim_g[:, 0]
-    U_g[:, 1:1 + dim] = prim_g[:, :1] * prim_g[:, 1:1 + dim]
-    if energy:
-        internal = U[src, -1] - 0.5 * (U[src, 1:1 + dim] ** 2).sum(axis=1) / U[src, 0]
-        U_g[:, -1] = internal + 0.5 * prim_g[:, 0] * (prim_g[:, 1:1 + dim] ** 2).sum(axis=1)
-    return (np.concatenate([prim, prim_g]), np.concatenate([U, U_g]), np.concatenate([V, V[src]]),
-            np.concatenate([p, p[src]]), np.concatenate([c, c[src]]))
+    n, rows = V.size, V.size + ghosts.count
+    prim_all, U_all = np.empty((rows, prim.shape[1])), np.empty((rows, U.shape[1]))
+    V_all, p_all, c_all = np.empty(rows), np.empty(rows), np.empty(rows)
+    prim_all[:n], U_all[:n], V_all[:n], p_all[:n], c_all[:n] = prim, U, V, p, c
+    _ghost_fields(ghosts.source, ghosts.offset, ghosts.sign, np.empty((0, 0)) if bend is None else bend,
+                  prim, U, V, p, c, energy, prim_all, U_all, V_all, p_all, c_all)
+    return prim_all, U_all, V_all, p_all, c_all
 
 
 @nb.njit(cache=True, parallel=True)
@@ -143,13 +170,22 @@ def extend_slopes(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray):
     return grad_all, hess_all
 
 
+@nb.njit(cache=True, parallel=True)
+def _slip_states(source, slip_offset, reflect, prim, out):
+    for g in nb.prange(source.size):
+        f = source[g]
+        for v in range(prim.shape[1]):
+            out[g, v] = prim[f, v]
+        for a in range(reflect.shape[1]):
+            out[g, 1 + a] = slip_offset[g, a] + reflect[g, a] * prim[f, 1 + a]
+
+
 def slip_images(ghosts: Ghosts, prim: np.ndarray, grad: np.ndarray, hess: np.ndarray):
     """Primitives and MLS derivatives of the ghosts' slip images (ghost rows only), from the fluid rows:
     the velocity is reflected like the position, so the pair flux is a mirror image of its partner's."""
     src = ghosts.source
-    dim = ghosts.position.shape[1]
-    prim_s = prim[src].copy()
-    prim_s[:, 1:1 + dim] = ghosts.slip_offset + ghosts.reflect * prim[src, 1:1 + dim]
+    prim_s = np.empty((src.size, prim.shape[1]))
+    _slip_states(src, ghosts.slip_offset, ghosts.reflect, prim, prim_s)
     grad_s = np.empty((src.size,) + grad.shape[1:])
     hess_s = np.empty((src.size,) + hess.shape[1:])
     _reflect_slopes(src, ghosts.reflect, ghosts.reflect, grad, hess, grad_s, hess_s, 0)
@@ -166,19 +202,27 @@ def carried_gradients(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray) -> np.
     wall stress is its largest). Continued linearly, a stress that is linear in the wall distance
     (Couette, Poiseuille) is exact on the ghosts.
     """
-    src = ghosts.source
-    dim = ghosts.position.shape[1]
-    grad_g = grad[src].copy()
-    if hess.shape[2] == 0:
-        return grad_g
-    h = hess[src]
-    if dim == 1:
-        grad_g[:, :, 0] += h[:, :, 0] * ghosts.span[:, None, 0]
-    else:
-        dx, dy = ghosts.span[:, None, 0], ghosts.span[:, None, 1]
-        grad_g[:, :, 0] += h[:, :, 0] * dx + h[:, :, 1] * dy
-        grad_g[:, :, 1] += h[:, :, 1] * dx + h[:, :, 2] * dy
-    return grad_g
+    out = np.empty((ghosts.count,) + grad.shape[1:])
+    _carried_gradients(ghosts.source, ghosts.span, grad, hess, out)
+    return out
+
+
+@nb.njit(cache=True, parallel=True)
+def _carried_gradients(source, span, grad, hess, out):
+    dim = span.shape[1]
+    with_hessian = hess.shape[2] > 0
+    for g in nb.prange(source.size):
+        f = source[g]
+        for v in range(grad.shape[1]):
+            if not with_hessian:
+                for a in range(dim):
+                    out[g, v, a] = grad[f, v, a]
+            elif dim == 1:
+                out[g, v, 0] = grad[f, v, 0] + hess[f, v, 0] * span[g, 0]
+            else:
+                dx, dy = span[g, 0], span[g, 1]
+                out[g, v, 0] = grad[f, v, 0] + (hess[f, v, 0] * dx + hess[f, v, 1] * dy)
+                out[g, v, 1] = grad[f, v, 1] + (hess[f, v, 1] * dx + hess[f, v, 2] * dy)
 
 
 def wall_bend(ghosts: Ghosts, velocity_hessian: np.ndarray) -> np.ndarray:
@@ -190,20 +234,38 @@ def wall_bend(ghosts: Ghosts, velocity_hessian: np.ndarray) -> np.ndarray:
     interior ran 5e-3 of the peak speed slow) and the viscous Hessian sees the wrong sign. Bent,
     the quadratic continues smoothly and still equals u_W at the wall. Corner ghosts stay straight.
     """
-    src = ghosts.source
-    dim = ghosts.position.shape[1]
-    wall = ghosts.normal_axis >= 0
-    axis = np.maximum(ghosts.normal_axis, 0)
-    d2 = np.where(wall, (0.5 * ghosts.span[np.arange(src.size), axis]) ** 2, 0.0)
-    component = np.zeros(src.size, np.int64) if dim == 1 else 2 * axis  # xx or yy
-    return d2[:, None] * velocity_hessian[src[:, None], np.arange(dim)[None, :], component[:, None]]
+    out = np.empty((ghosts.count, ghosts.position.shape[1]))
+    _wall_bend(ghosts.source, ghosts.normal_axis, ghosts.span, velocity_hessian, out)
+    return out
+
+
+@nb.njit(cache=True, parallel=True)
+def _wall_bend(source, normal_axis, span, velocity_hessian, out):
+    dim = span.shape[1]
+    for g in nb.prange(source.size):
+        axis = max(normal_axis[g], 0)
+        half = 0.5 * span[g, axis]
+        d2 = half * half if normal_axis[g] >= 0 else 0.0
+        component = 0 if dim == 1 else 2 * axis  # xx or yy
+        for a in range(dim):
+            out[g, a] = d2 * velocity_hessian[source[g], a, component]
 
 
 def bent_slopes(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray, n: int, carried: np.ndarray) -> None:
     """In place: the plane-wall ghosts' velocity derivatives (rows n.., columns 1..D) become those of
     the smooth continuation of their source (carried: carried_gradients; Hessian unreflected)."""
-    dim = ghosts.position.shape[1]
-    wall = np.flatnonzero(ghosts.normal_axis >= 0)
-    rows = n + wall
-    grad[rows, 1:1 + dim] = carried[wall, 1:1 + dim]
-    hess[rows, 1:1 + dim] = hess[ghosts.source[wall], 1:1 + dim]
+    _bent_slopes(ghosts.source, ghosts.normal_axis, grad, hess, n, carried)
+
+
+@nb.njit(cache=True, parallel=True)
+def _bent_slopes(source, normal_axis, grad, hess, n, carried):
+    dim = grad.shape[2]
+    for g in nb.prange(source.size):
+        if normal_axis[g] < 0:
+            continue
+        row = n + g
+        for a in range(dim):
+            for b in range(dim):
+                grad[row, 1 + a, b] = carried[g, 1 + a, b]
+            for c in range(hess.shape[2]):
+                hess[row, 1 + a, c] = hess[source[g], 1 + a, c]
