@@ -401,7 +401,8 @@ class Integrator:
         mood = self.mood
         if mood.enabled and self.top_order > self.lowest_order:
             with timer("mood_detect"):
-                lower, upper = local_bounds(geo.start, geo.index, U_read)
+                bounds = plane_tait.local_bounds if self.plane_tait else local_bounds
+                lower, upper = bounds(geo.start, geo.index, U_read)
                 shift = self._source_shift(prim[:n], a1 * dt, Uk.shape[1])
             check = everyone
             while True:

@@ -1,6 +1,6 @@
 """Fast paths of the per-pair kernels for the Eulerian 2D Tait scenes (all the viscous cases).
 
-The generic kernels (mls._apply, rates.pair_fluxes, rates.compute_rates) loop over the
+The generic kernels (mls._apply, rates.pair_fluxes, rates.compute_rates, mood.local_bounds) loop over the
 dimension and the variables through small scratch arrays, which the compiler keeps in
 memory. Here D = 2 and the primitives are (rho, u, v), so every state, slope and sum is a
 scalar it keeps in registers: the same arithmetic in the same order, so the results are
@@ -224,3 +224,31 @@ def rates(active, geometry, fields, body_force, rates_out, pairs):
         dV[i] = 0.0
         dx[i, 0] = 0.0
         dx[i, 1] = 0.0
+
+
+@nb.njit(cache=True, parallel=True)
+def local_bounds(start, index, U):
+    """mood.local_bounds for U = (rho, rho u, rho v): min and max over the particle and its neighbours."""
+    n = start.size - 1
+    lower = np.empty((n, 3))
+    upper = np.empty((n, 3))
+    for i in nb.prange(n):
+        lo0 = hi0 = U[i, 0]
+        lo1 = hi1 = U[i, 1]
+        lo2 = hi2 = U[i, 2]
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            mass, momentum_x, momentum_y = U[j, 0], U[j, 1], U[j, 2]
+            lo0 = min(lo0, mass)
+            hi0 = max(hi0, mass)
+            lo1 = min(lo1, momentum_x)
+            hi1 = max(hi1, momentum_x)
+            lo2 = min(lo2, momentum_y)
+            hi2 = max(hi2, momentum_y)
+        lower[i, 0] = lo0
+        lower[i, 1] = lo1
+        lower[i, 2] = lo2
+        upper[i, 0] = hi0
+        upper[i, 1] = hi1
+        upper[i, 2] = hi2
+    return lower, upper
