@@ -248,7 +248,13 @@ class Integrator:
         self._dx = np.zeros((n, physics.dim))
         fixed = self.fixed_geometry
         # G . n per neighbour entry of the fixed geometry (entries of the lower-index side only are filled)
-        self._pair_flux = np.empty((0 if fixed is None else fixed.index.size, nvar))
+        # zeros: an entry of coincident particles is never solved, and rates reads it (times a zero weight)
+        self._pair_flux = np.zeros((0 if fixed is None else fixed.index.size, nvar))
+        self._rate_weights = None
+        if self.plane_tait:
+            V_all = state.V if fixed.ghosts is None else np.concatenate([state.V, state.V[fixed.ghosts.source]])
+            self._rate_weights = plane_tait.rate_weights(fixed.start, fixed.index, fixed.disp, fixed.dist, fixed.gradw,
+                                                         V_all)
         self._unsolved = (np.zeros((0, nvar)), np.zeros(0, dtype=np.int64))
 
     def geometry(self, state: ParticleState) -> Geometry:
@@ -382,13 +388,15 @@ class Integrator:
         def evaluate(active, phase):
             with timer(phase):
                 pairs = self._unsolved
-                if active is everyone and geo.mate is not None:
-                    solve = plane_tait.pair_fluxes if self.plane_tait else pair_fluxes
-                    solve(ppd, geo.as_tuple(), fields, slopes, slip, self.physics_tuple, self._pair_flux)
-                    pairs = (self._pair_flux, geo.mate)
-                if self.plane_tait and pairs[0].shape[0] > 0:
-                    plane_tait.rates(active, geo.as_tuple(), fields, self.physics.body_force, rates, pairs)
+                if active is everyone and self.plane_tait:
+                    plane_tait.pair_fluxes(ppd, geo.as_tuple(), fields, slopes, slip, self.physics_tuple,
+                                           self._pair_flux, geo.mate)
+                    plane_tait.rates(active, geo.start, *self._rate_weights, fields, self.physics.body_force, rates,
+                                     self._pair_flux)
                 else:
+                    if active is everyone and geo.mate is not None:
+                        pair_fluxes(ppd, geo.as_tuple(), fields, slopes, slip, self.physics_tuple, self._pair_flux)
+                        pairs = (self._pair_flux, geo.mate)
                     compute_rates(active, ppd, geo.as_tuple(), fields, slopes, slip, self.physics_tuple, rates,
                                   pairs)
                 if self.viscous:

@@ -5,8 +5,11 @@ dimension and the variables through small scratch arrays, which the compiler kee
 memory. Here D = 2 and the primitives are (rho, u, v), so every state, slope and sum is a
 scalar it keeps in registers: the same arithmetic in the same order, so the results are
 bit-identical to the generic kernels' (tests/test_plane_tait.py), two to three times
-faster. Anything else (1D, the stiffened gas, the Lagrangian frame, MOOD's recomputation
-of a few neighbourhoods) takes the generic kernels.
+faster. Two more savings need the fixed geometry: each pair's flux is written into both of its
+entries, so the rates read every row in order instead of through the reverse entries, and the
+per-entry weights 2 V_j |grad W_ij| and the zero-order sums are computed once (rate_weights).
+Anything else (1D, the stiffened gas, the Lagrangian frame, MOOD's recomputation of a few
+neighbourhoods) takes the generic kernels.
 """
 import numba as nb
 import numpy as np
@@ -135,8 +138,9 @@ def _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, n0, n1, eos, low_mach, mach_fl
 
 
 @nb.njit(cache=True, parallel=True)
-def pair_fluxes(ppd, geometry, fields, slopes, slip, physics, flux):
-    """rates.pair_fluxes: G . n of every fluid entry whose neighbour has the higher index."""
+def pair_fluxes(ppd, geometry, fields, slopes, slip, physics, flux, mate):
+    """rates.pair_fluxes: G . n of every fluid entry whose neighbour has the higher index, written also into
+    its reverse entry mate[k] (the one writer of that row), so that rates reads each row's fluxes in order."""
     start, index, disp, dist = geometry[0], geometry[1], geometry[2], geometry[3]
     prim = fields[0]
     grad, hess = slopes
@@ -179,40 +183,57 @@ def pair_fluxes(ppd, geometry, fields, slopes, slip, physics, flux):
             flux[k, 0] = mass
             flux[k, 1] = mx
             flux[k, 2] = my
+            reverse = mate[k]
+            if reverse >= 0:
+                flux[reverse, 0] = mass
+                flux[reverse, 1] = mx
+                flux[reverse, 2] = my
 
 
 @nb.njit(cache=True, parallel=True)
-def rates(active, geometry, fields, body_force, rates_out, pairs):
-    """rates.compute_rates with every pair solved ahead (pair_fluxes), Eulerian: dV and dx are zero."""
-    start, index, disp, dist, gradw = geometry[0], geometry[1], geometry[2], geometry[3], geometry[5]
-    prim, V, p = fields[0], fields[2], fields[3]
-    dVU, dV, dx = rates_out
-    flux, mate = pairs
-    has_force = body_force.size > 0
-    for m in nb.prange(active.size):
-        i = active[m]
-        acc0 = 0.0
-        acc1 = 0.0
-        acc2 = 0.0
-        zero_x = 0.0  # sum_j 2 V_j grad W_ij
+def rate_weights(start, index, disp, dist, gradw, V):
+    """What rates needs of the fixed (Eulerian) geometry: per entry the signed weight 2 V_j |grad W| sign(j - i)
+    (0 for coincident particles), per particle the zero-order sum sum_j 2 V_j grad W_ij."""
+    n = start.size - 1
+    signed = np.zeros(index.size)
+    zero_order = np.empty((n, 2))
+    for i in nb.prange(n):
+        zero_x = 0.0
         zero_y = 0.0
         for k in range(start[i], start[i + 1]):
             j = index[k]
             r = dist[k]
             if r <= 0.0:
                 continue
-            if i < j:
-                sign = 1.0
-                entry = k
-            else:
-                sign = -1.0
-                entry = mate[k]
+            sign = 1.0 if i < j else -1.0
             weight = 2.0 * V[j] * gradw[k]
-            acc0 += weight * sign * flux[entry, 0]
-            acc1 += weight * sign * flux[entry, 1]
-            acc2 += weight * sign * flux[entry, 2]
+            signed[k] = weight * sign
             zero_x += weight * sign * (sign * disp[k, 0] / r)
             zero_y += weight * sign * (sign * disp[k, 1] / r)
+        zero_order[i, 0] = zero_x
+        zero_order[i, 1] = zero_y
+    return signed, zero_order
+
+
+@nb.njit(cache=True, parallel=True)
+def rates(active, start, signed_weight, zero_order, fields, body_force, rates_out, flux):
+    """rates.compute_rates with every pair solved ahead (pair_fluxes, both entries of each pair filled) in a
+    fixed geometry (rate_weights): Eulerian, so dV and dx are zero."""
+    prim, V, p = fields[0], fields[2], fields[3]
+    dVU, dV, dx = rates_out
+    has_force = body_force.size > 0
+    for m in nb.prange(active.size):
+        i = active[m]
+        acc0 = 0.0
+        acc1 = 0.0
+        acc2 = 0.0
+        for k in range(start[i], start[i + 1]):
+            weight = signed_weight[k]
+            acc0 += weight * flux[k, 0]
+            acc1 += weight * flux[k, 1]
+            acc2 += weight * flux[k, 2]
+        zero_x = zero_order[i, 0]
+        zero_y = zero_order[i, 1]
         rho = prim[i, 0]
         un_i = 0.0 + prim[i, 1] * zero_x + prim[i, 2] * zero_y
         dVU[i, 0] = -V[i] * (acc0 - rho * un_i)
