@@ -263,13 +263,14 @@ class Integrator:
         return build_geometry(state.x, state.V, self.physics, self.domain, self.timer, self.walls)
 
     def geometry_bytes(self, state: ParticleState) -> int:
-        """Bytes held by neighbour lists, kernel values, MLS operators and the pair-flux buffer (built now if
-        Lagrangian)."""
+        """Bytes held by neighbour lists, kernel values, MLS operators, the pair-flux buffer and the fast path's
+        rate weights (built now if Lagrangian)."""
         geo = self.geometry(state)
         arrays = [getattr(geo, f) for f in ("start", "index", "disp", "dist", "kern", "gradw", "self_kern", "grad_w",
                                             "hess_w", "mls_ok", "h", "viscous_hess_w", "mate")
                   if getattr(geo, f) is not None]
-        return int(sum(a.nbytes for a in arrays)) + self._pair_flux.nbytes
+        weights = 0 if self._rate_weights is None else sum(a.nbytes for a in self._rate_weights)
+        return int(sum(a.nbytes for a in arrays)) + self._pair_flux.nbytes + weights
 
     def ghost_state(self, state: ParticleState) -> dict[str, np.ndarray] | None:
         """Positions and fields of the wall ghosts of this state (None without walls), for output."""
