@@ -334,30 +334,7 @@ class Integrator:
                 bend = wall_bend(ghosts, self._wall_hessian)
             if ghosts is not None:
                 prim, U_all, V_all, p, c = extend_fields(ghosts, prim, Uk, yk.V, p, c, self.energy, bend)
-            hessian_viscosity = self.viscous and self.physics.viscous_operator == HESSIAN
-            velocity_hessian = None
-            rows = prim.shape[0]  # fluid, then ghosts: their rows are filled by the chain rule below
-            if self.plane_tait and self.with_hessian:
-                grad, hess, velocity_hessian = plane_tait.derivatives(
-                    geo.start, geo.index, geo.grad_w, geo.hess_w,
-                    geo.viscous_hess_w if hessian_viscosity else geo.hess_w, prim, hessian_viscosity, rows)
-            else:
-                grad, hess = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, self.with_hessian,
-                                             rows)
-            slopes = (grad, hess)
-            if bend is not None:
-                self._wall_hessian = hess[:n, 1:1 + self.physics.dim].copy()
-            slip = self._no_slip_images
-            viscous_grad = grad
-            if ghosts is not None:
-                slip = slip_images(ghosts, prim, grad, hess)
-                eq9_on_ghosts = self.viscous and self.physics.viscous_operator != HESSIAN
-                carried = carried_gradients(ghosts, grad, hess) if eq9_on_ghosts or bend is not None else None
-                if eq9_on_ghosts:
-                    viscous_grad = np.concatenate([grad[:n], carried])
-                fill_ghost_slopes(ghosts, grad, hess, n)
-                if bend is not None:
-                    bent_slopes(ghosts, grad, hess, n, carried)
+            slopes, slip, viscous_grad, velocity_hessian = self._slopes(geo, prim, n, bend)
         ppd = np.where(geo.mls_ok, self.top_order, self.lowest_order).astype(np.int8)
         if ghosts is not None:
             ppd = np.concatenate([ppd, ppd[ghosts.source]])
@@ -432,6 +409,34 @@ class Integrator:
                 evaluate(check, "mood_recompute")
                 extra += 1
         return out, ppd[:n], extra
+
+    def _slopes(self, geo: Geometry, prim: np.ndarray, n: int, bend: np.ndarray | None):
+        """MLS derivatives of prim (fluid rows, then the ghosts' by the chain rule), the ghosts' slip images, the
+        gradients eq. 9 reads and, on the fast path with the Hessian viscous operator, the velocity Hessians."""
+        ghosts = geo.ghosts
+        hessian_viscosity = self.viscous and self.physics.viscous_operator == HESSIAN
+        velocity_hessian = None
+        rows = prim.shape[0]
+        if self.plane_tait and self.with_hessian:
+            grad, hess, velocity_hessian = plane_tait.derivatives(
+                geo.start, geo.index, geo.grad_w, geo.hess_w,
+                geo.viscous_hess_w if hessian_viscosity else geo.hess_w, prim, hessian_viscosity, rows)
+        else:
+            grad, hess = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, self.with_hessian, rows)
+        if bend is not None:
+            self._wall_hessian = hess[:n, 1:1 + self.physics.dim].copy()
+        slip = self._no_slip_images
+        viscous_grad = grad
+        if ghosts is not None:
+            slip = slip_images(ghosts, prim, grad, hess)
+            eq9_on_ghosts = self.viscous and self.physics.viscous_operator != HESSIAN
+            carried = carried_gradients(ghosts, grad, hess) if eq9_on_ghosts or bend is not None else None
+            if eq9_on_ghosts:
+                viscous_grad = np.concatenate([grad[:n], carried])
+            fill_ghost_slopes(ghosts, grad, hess, n)
+            if bend is not None:
+                bent_slopes(ghosts, grad, hess, n, carried)
+        return (grad, hess), slip, viscous_grad, velocity_hessian
 
     def _not_smooth(self, flagged, candidate: ParticleState, geo: Geometry, ghosts, lower, upper, shift):
         """Drop from flagged the smooth extrema of the candidate (its MLS curvature keeps its sign)."""
