@@ -26,8 +26,11 @@ def tait_sound_speed(rho, params):
 
 @nb.njit(cache=True, inline="always")
 def tait_pressure_and_sound_speed(rho, params):
-    """Both with one power: c^2 = dp/drho = c0^2 (rho/rho0)^(gamma - 1)."""
+    """Both with one power: c^2 = dp/drho = c0^2 (rho/rho0)^(gamma - 1). NaN for rho <= 0: such a state is
+    inadmissible, and NaN makes the detectors see it."""
     rho0, c0, gamma, p0 = params[0], params[1], params[2], params[3]
+    if rho <= 0.0:
+        return np.nan, np.nan
     ratio = rho / rho0
     if gamma == 7.0:
         # water, and every case here: the products numba's integer power forms (ratio^7 = ratio^3 ratio^4),

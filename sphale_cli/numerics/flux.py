@@ -22,8 +22,6 @@ def closure(q, dim, eos_kind, eos):
         for a in range(dim):
             u2 += q[1 + a] * q[1 + a]
         return p, stiffened_sound_speed(rho, p, eos), rho * (stiffened_energy(rho, p, eos) + 0.5 * u2)
-    if rho <= 0.0:
-        return np.nan, np.nan, 0.0
     p, c = tait_pressure_and_sound_speed(rho, eos)
     return p, c, 0.0
 

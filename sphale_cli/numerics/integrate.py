@@ -247,8 +247,9 @@ class Integrator:
         self._dV = np.zeros(n)
         self._dx = np.zeros((n, physics.dim))
         fixed = self.fixed_geometry
-        # G . n per neighbour entry of the fixed geometry (entries of the lower-index side only are filled)
-        # zeros: an entry of coincident particles is never solved, and rates reads it (times a zero weight)
+        # G . n per neighbour entry of the fixed geometry: the generic kernels fill the lower-index side's entries,
+        # the fast path both. Zeros: an entry of coincident particles is never solved, and the fast path's rates
+        # read it (times a zero weight)
         self._pair_flux = np.zeros((0 if fixed is None else fixed.index.size, nvar))
         self._rate_weights = None
         if self.plane_tait:
@@ -416,13 +417,14 @@ class Integrator:
         ghosts = geo.ghosts
         hessian_viscosity = self.viscous and self.physics.viscous_operator == HESSIAN
         velocity_hessian = None
-        rows = prim.shape[0]
+        n_rows = prim.shape[0]
         if self.plane_tait and self.with_hessian:
             grad, hess, velocity_hessian = plane_tait.derivatives(
                 geo.start, geo.index, geo.grad_w, geo.hess_w,
-                geo.viscous_hess_w if hessian_viscosity else geo.hess_w, prim, hessian_viscosity, rows)
+                geo.viscous_hess_w if hessian_viscosity else geo.hess_w, prim, hessian_viscosity, n_rows)
         else:
-            grad, hess = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, self.with_hessian, rows)
+            grad, hess = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, self.with_hessian,
+                                         n_rows)
         if bend is not None:
             self._wall_hessian = hess[:n, 1:1 + self.physics.dim].copy()
         slip = self._no_slip_images

@@ -136,12 +136,12 @@ def build_operators(start, disp, weight, self_weight, h, degree=2):
 
 
 @nb.njit(cache=True, parallel=True)
-def _apply(rows, start, index, grad_w, hess_w, field, with_gradient, with_hessian, n):
+def _apply(rows, start, index, grad_w, hess_w, field, with_gradient, with_hessian, n_rows):
     m = field.shape[1]
     dim = grad_w.shape[1]
     nh = hess_w.shape[1]
-    grad = np.zeros((n, m, dim if with_gradient else 0))
-    hess = np.zeros((n, m, nh if with_hessian else 0))
+    grad = np.zeros((n_rows, m, dim if with_gradient else 0))
+    hess = np.zeros((n_rows, m, nh if with_hessian else 0))
     for r in nb.prange(rows.size):
         i = rows[r]
         for k in range(start[i], start[i + 1]):
@@ -157,11 +157,12 @@ def _apply(rows, start, index, grad_w, hess_w, field, with_gradient, with_hessia
     return grad, hess
 
 
-def apply_operators(start, index, grad_w, hess_w, field, with_hessian, rows=None):
+def apply_operators(start, index, grad_w, hess_w, field, with_hessian, n_rows=None):
     """Gradients (N x m x D) and Hessians (N x m x nH) of the m columns of field at the N particles with a
-    neighbour list; rows > N leaves room (zeros) after them, for the ghosts' derivatives."""
+    neighbour list; n_rows > N leaves room (zeros) after them, for the ghosts' derivatives."""
     n = start.size - 1
-    return _apply(np.arange(n), start, index, grad_w, hess_w, field, True, with_hessian, n if rows is None else rows)
+    return _apply(np.arange(n), start, index, grad_w, hess_w, field, True, with_hessian,
+                  n if n_rows is None else n_rows)
 
 
 def hessians_at(rows, start, index, hess_w, field):

@@ -19,14 +19,14 @@ from .flux import RUSANOV_LOW_MACH
 
 
 @nb.njit(cache=True, parallel=True)
-def derivatives(start, index, grad_w, hess_w, viscous_hess_w, prim, with_viscous, rows):
-    """MLS gradients (rows x 3 x 2) and Hessians (rows x 3 x 3) of prim = (rho, u, v) at the N particles with a
-    neighbour list, as mls.apply_operators (rows past N are left for the ghosts); with_viscous: also the
+def derivatives(start, index, grad_w, hess_w, viscous_hess_w, prim, with_viscous, n_rows):
+    """MLS gradients (n_rows x 3 x 2) and Hessians (n_rows x 3 x 3) of prim = (rho, u, v) at the N particles with
+    a neighbour list, as mls.apply_operators (rows past N are left for the ghosts); with_viscous: also the
     velocity Hessians from viscous_hess_w (N x 2 x 3, as mls.hessians_at), in the same pass over the
     neighbours."""
     n = start.size - 1
-    grad = np.empty((rows, 3, 2))
-    hess = np.empty((rows, 3, 3))
+    grad = np.empty((n_rows, 3, 2))
+    hess = np.empty((n_rows, 3, 3))
     velocity_hessian = np.empty((n if with_viscous else 0, 2, 3))
     for i in nb.prange(n):
         f0 = prim[i, 0]
@@ -109,17 +109,10 @@ def _taylor(prim, grad, hess, i, v, d0, d1, q0, q1, q2, order):
 
 
 @nb.njit(cache=True, inline="always")
-def _closure(rho, eos):
-    if rho <= 0.0:
-        return np.nan, np.nan
-    return tait_pressure_and_sound_speed(rho, eos)
-
-
-@nb.njit(cache=True, inline="always")
 def _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, n0, n1, eos, low_mach, mach_floor, extra_speed):
     """flux._local_lax_friedrichs at a resting frame (w . n = 0), Tait, D = 2."""
-    pL, cL = _closure(rL, eos)
-    pR, cR = _closure(rR, eos)
+    pL, cL = tait_pressure_and_sound_speed(rL, eos)
+    pR, cR = tait_pressure_and_sound_speed(rR, eos)
     unL = 0.0 + uL * n0 + vL * n1
     unR = 0.0 + uR * n0 + vR * n1
     speed = max(abs(unL) + cL, abs(unR) + cR)

@@ -16,8 +16,6 @@ def pressure_and_sound_speed(rho, u2, energy_column, eos_kind, eos):
         e = energy_column / rho - 0.5 * u2
         p = stiffened_pressure(rho, e, eos)
         return p, stiffened_sound_speed(rho, p, eos)
-    if rho <= 0.0:
-        return np.nan, np.nan
     return tait_pressure_and_sound_speed(rho, eos)
 
 
