@@ -21,7 +21,7 @@ from .assemble import Simulation
 from .io import (LOG, RUN_H5, SUMMARY, Hdf5SnapshotWriter, RunLog, VtuSeriesWriter, prepare_run_directory,
                  write_summary)
 from .numerics.integrate import Instability, ParticleState
-from .steady import SteadyForecast
+from .steady import SteadyExtrapolator, SteadyForecast
 
 EXIT_OK = 0
 EXIT_UNSTABLE = 3
@@ -169,6 +169,10 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
     steady_tolerance = case.time.steady_tolerance
     window_state, window_start = state, t
     forecast = SteadyForecast(steady_tolerance) if steady_tolerance else None
+    acceleration = case.time.steady_acceleration
+    extrapolator = (SteadyExtrapolator(acceleration.rank, acceleration.start,
+                                       acceleration.stop_factor * steady_tolerance, sim.physics.dim)
+                    if acceleration.kind == "rre" else None)
     start_wall = time.perf_counter()
     with _sigterm_requests_a_stop() as termination:
         try:
@@ -202,6 +206,12 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
                     change = _velocity_change_rate(window_state, state, t - window_start)
                     window_state, window_start = state, t
                     forecast.add(t, change)
+                    if extrapolator is not None:
+                        jumped = _extrapolate(extrapolator, integrator, state, t, change, step, log)
+                        if jumped is not None:
+                            # the jump is no part of the relaxation the window and the forecast measure
+                            state = window_state = jumped
+                            forecast = SteadyForecast(steady_tolerance)
                 mood_stats["fallback_particle_steps"] += report.fallbacks
                 mood_stats["max_fallbacks_in_a_step"] = max(mood_stats["max_fallbacks_in_a_step"], report.fallbacks)
                 mood_stats["iterations"] += report.mood_iterations
@@ -262,6 +272,9 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
         "solver_phase_seconds": dict(integrator.timer.seconds),
         "seconds_per_step": solve_seconds / step if step else None,
         "particle_steps_per_second": n * step / solve_seconds if solve_seconds > 0 else None,
+        "steady_acceleration": None if extrapolator is None else {
+            "kind": acceleration.kind, "rank": acceleration.rank, "extrapolations": extrapolator.accepted,
+            "rejected": extrapolator.rejected, "stopped": extrapolator.stop_reason},
         "mood": {**mood_stats, "enabled": sim.mood.enabled,
                  "mean_fallback_fraction": mood_stats["fallback_particle_steps"] / (n * step) if step else 0.0},
         "memory": {"peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
@@ -271,6 +284,29 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
     write_summary(run_dir / SUMMARY, summary)
     reporter.finish(summary)
     return RunResult(status, exit_code, message, run_dir, summary)
+
+
+def _extrapolate(extrapolator: SteadyExtrapolator, integrator, state: ParticleState, t: float, change: float,
+                 step: int, log: RunLog) -> ParticleState | None:
+    """Offer the state at a closed steady window; the extrapolated state if a cycle completed and the EOS
+    admits it (logged either way), else None."""
+    was_active = extrapolator.active
+    limit = extrapolator.offer(t, state.VU, state.V, change)
+    if was_active and not extrapolator.active:
+        log.record(step=step, time=t, event="extrapolation_stopped", message=extrapolator.stop_reason)
+    if limit is None:
+        return None
+    jumped = ParticleState(state.x, state.V, limit)
+    bad = integrator.first_inadmissible(jumped)
+    if bad is not None:
+        extrapolator.reject()
+        log.record(step=step, time=t, event="extrapolation_rejected", particle=bad[0], reason=bad[1])
+        return None
+    gamma = extrapolator.last_coefficients
+    log.record(step=step, time=t, event="extrapolated", velocity_change_rate=change,
+               relative_jump=_velocity_change_rate(state, jumped, 1.0),
+               coefficients=[float(g) for g in gamma])
+    return jumped
 
 
 def _progress(step, t, end, dt, fallbacks, wall, forecast: SteadyForecast | None) -> Progress:

@@ -358,6 +358,20 @@ class Mood(Section):
 
 
 # --- [time] ---------------------------------------------------------------------------
+class SteadyAcceleration(Section):
+    """Reach a steady state in fewer steps; the steady state is the scheme's own."""
+    kind: Literal["none", "rre"] = Field(
+        "none", description="none: plain time stepping. rre: cycles of reduced-rank extrapolation (Sidi 2017): "
+                            "where each steady window closes the state is sampled, and after rank + 2 samples "
+                            "the state jumps to their RRE limit. The transient is then not time-accurate; "
+                            "needs time.steady_tolerance.")
+    rank: int = Field(6, ge=1, le=30, description="Slow modes removed per cycle; a cycle lasts rank + 1 windows.")
+    start: float = Field(5.0, ge=0.0, description="Simulated time [s] before the first sample (the spin-up).")
+    stop_factor: float = Field(
+        3.0, ge=1.0, description="No extrapolation once the change rate is below stop_factor x "
+                                 "steady_tolerance: the last stretch is plain time stepping.")
+
+
 class Time(Section):
     end: PositiveFloat = Field(description="Final simulation time [s].")
     cfl: float = Field(0.4, description="Courant number on h / (c + |u - w|), in (0, 1].")
@@ -371,6 +385,14 @@ class Time(Section):
     steady_window: PositiveFloat = Field(
         1.0, description="T [s] of steady_tolerance: long against acoustic periods (L/c), which a weakly "
                          "compressible flow keeps ringing with, short against the flow's own time scale.")
+    steady_acceleration: SteadyAcceleration = SteadyAcceleration()
+
+    @model_validator(mode="after")
+    def _acceleration_needs_a_tolerance(self):
+        if self.steady_acceleration.kind != "none" and self.steady_tolerance is None:
+            raise ValueError(f"time.steady_acceleration.kind = {self.steady_acceleration.kind!r} needs "
+                             "time.steady_tolerance: it accelerates the approach to a steady state")
+        return self
 
     @field_validator("cfl", "viscous_cfl")
     @classmethod

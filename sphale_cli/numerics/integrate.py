@@ -300,6 +300,11 @@ class Integrator:
         return float(_stable_dt(h, c, prim, self.physics.dim, self.physics.lagrangian,
                                 self.physics.viscosity, cfl, viscous_cfl))
 
+    def first_inadmissible(self, state: ParticleState) -> tuple[int, str] | None:
+        """(particle, reason) of the first particle whose state the EOS does not admit, None if all are."""
+        particle, code = first_inadmissible(state.VU, state.V, state.x, self.physics.eos_kind, self.physics.eos)
+        return None if code == PAD_OK else (int(particle), PAD_REASONS[code])
+
     def step(self, state: ParticleState, dt: float) -> tuple[ParticleState, StepReport]:
         y0 = state
         yk = state
@@ -310,9 +315,9 @@ class Integrator:
             np.minimum(order, ppd, out=order)
             iterations += extra
             # MOOD cannot repair an inadmissible order-1 update (or MOOD is off): stop before it spreads
-            particle, code = first_inadmissible(yk.VU, yk.V, yk.x, self.physics.eos_kind, self.physics.eos)
-            if code != PAD_OK:
-                raise Instability(int(particle), PAD_REASONS[code])
+            bad = self.first_inadmissible(yk)
+            if bad is not None:
+                raise Instability(*bad)
         self._wrap_periodic(yk.x)
         fallbacks = int(np.count_nonzero(order < self.top_order))
         return yk, StepReport(order, iterations, fallbacks)
