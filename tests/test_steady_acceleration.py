@@ -49,7 +49,8 @@ def test_the_extrapolator_samples_after_start_and_keeps_the_samples_total_mass()
     results = [extrapolator.offer(1.0 + s, states[s + 1], V, rate=1.0 - 0.1 * s) for s in range(rank + 2)]
     assert all(r is None for r in results[:-1]) and results[-1] is not None
     gamma = extrapolator.last_coefficients
-    assert gamma.size == rank + 1 and gamma.sum() == pytest.approx(1.0, abs=64 * np.finfo(float).eps * np.abs(gamma).sum())
+    assert gamma.size == rank + 1
+    assert gamma.sum() == pytest.approx(1.0, abs=64 * np.finfo(float).eps * np.abs(gamma).sum())
     expected_mass = sum(g * states[s + 1][:, 0].sum() for s, g in enumerate(gamma))
     assert results[-1][:, 0].sum() == pytest.approx(expected_mass, rel=1e-14)
     assert extrapolator.accepted == 1

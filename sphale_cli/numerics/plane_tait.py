@@ -109,10 +109,24 @@ def _taylor(prim, grad, hess, i, v, d0, d1, q0, q1, q2, order):
 
 
 @nb.njit(cache=True, inline="always")
-def _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, n0, n1, eos, low_mach, mach_floor, extra_speed):
-    """flux._local_lax_friedrichs at a resting frame (w . n = 0), Tait, D = 2."""
-    pL, cL = tait_pressure_and_sound_speed(rL, eos)
-    pR, cR = tait_pressure_and_sound_speed(rR, eos)
+def _tait(rho, eos, water, scale):
+    """eos.tait_pressure_and_sound_speed with rho0 c0^2 / gamma (scale) formed once per call of the kernel:
+    the compiler cannot hoist it, since the kernel's stores might alias eos. Same operations, same order."""
+    if not water:
+        return tait_pressure_and_sound_speed(rho, eos)
+    if rho <= 0.0:
+        return np.nan, np.nan
+    ratio = rho / eos[0]
+    square = ratio * ratio
+    cube = ratio * square
+    return scale * (cube * (square * square) - 1.0) + eos[3], eos[1] * cube
+
+
+@nb.njit(cache=True, inline="always")
+def _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, n0, n1, eos, water, scale, low_mach, mach_floor, extra_speed):
+    """flux._local_lax_friedrichs at a resting frame (w . n = 0), Tait, D = 2; water, scale: see _tait."""
+    pL, cL = _tait(rL, eos, water, scale)
+    pR, cR = _tait(rR, eos, water, scale)
     unL = 0.0 + uL * n0 + vL * n1
     unR = 0.0 + uR * n0 + vR * n1
     speed = max(abs(unL) + cL, abs(unR) + cR)
@@ -142,6 +156,8 @@ def pair_fluxes(ppd, geometry, fields, slopes, slip, physics, flux, mate):
     flux_kind, mach_floor, top_order, viscous_damping = physics[4], physics[5], physics[6], physics[7]
     n_fluid = start.size - 1
     with_slip = prim_slip.shape[0] > 0
+    water = eos[2] == 7.0
+    scale = eos[0] * eos[1] * eos[1] / eos[2]
     for i in nb.prange(n_fluid):
         for k in range(start[i], start[i + 1]):
             j = np.int64(index[k])
@@ -164,15 +180,16 @@ def pair_fluxes(ppd, geometry, fields, slopes, slip, physics, flux, mate):
             vR = _taylor(prim, grad, hess, j, 2, -d0, -d1, q0, q1, q2, order)
             if flux_kind == RUSANOV_LOW_MACH and order >= top_order and order >= 3 and j < n_fluid:
                 extra = viscous_damping / (0.5 * (rL + rR) * r) if viscous_damping > 0.0 else 0.0
-                mass, mx, my = _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, n0, n1, eos, True, mach_floor, extra)
+                mass, mx, my = _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, n0, n1, eos, water, scale, True,
+                                                     mach_floor, extra)
             else:
-                mass, mx, my = _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, n0, n1, eos, False, 0.0, 0.0)
+                mass, mx, my = _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, n0, n1, eos, water, scale, False, 0.0, 0.0)
             if with_slip and j >= n_fluid:
                 g = j - n_fluid
                 rS = _taylor(prim_slip, grad_slip, hess_slip, g, 0, -d0, -d1, q0, q1, q2, order)
                 uS = _taylor(prim_slip, grad_slip, hess_slip, g, 1, -d0, -d1, q0, q1, q2, order)
                 vS = _taylor(prim_slip, grad_slip, hess_slip, g, 2, -d0, -d1, q0, q1, q2, order)
-                mass = _local_lax_friedrichs(rL, uL, vL, rS, uS, vS, n0, n1, eos, False, 0.0, 0.0)[0]
+                mass = _local_lax_friedrichs(rL, uL, vL, rS, uS, vS, n0, n1, eos, water, scale, False, 0.0, 0.0)[0]
             flux[k, 0] = mass
             flux[k, 1] = mx
             flux[k, 2] = my
