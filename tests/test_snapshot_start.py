@@ -19,6 +19,7 @@ def cavity(tmp_path, name, count=12, end=0.2, every=0.1, initial=None):
     data["particles"]["count"] = [count, count]
     data["time"].update(end=end)
     data["time"].pop("steady_tolerance", None)
+    data["time"].pop("steady_acceleration", None)  # it needs the steady test
     data["output"].update(every=every, formats=["hdf5"], directory=str(tmp_path / name))
     if initial is not None:
         data["initial"] = initial
