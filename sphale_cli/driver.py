@@ -173,6 +173,7 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
     extrapolator = (SteadyExtrapolator(acceleration.rank, acceleration.start,
                                        acceleration.stop_factor * steady_tolerance, sim.physics.dim)
                     if acceleration.kind == "rre" else None)
+    window_sum, window_start_of_sum = np.zeros_like(state.VU), t
     start_wall = time.perf_counter()
     with _sigterm_requests_a_stop() as termination:
         try:
@@ -198,6 +199,8 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
                                reason=error.reason)
                     break
                 solve_seconds += time.perf_counter() - tick
+                if extrapolator is not None and extrapolator.active:
+                    window_sum += (0.5 * dt) * (state.VU + new_state.VU)  # trapezoidal window average
                 state, order = new_state, report.order
                 t += dt
                 step += 1
@@ -207,7 +210,9 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
                     window_state, window_start = state, t
                     forecast.add(t, change)
                     if extrapolator is not None:
-                        jumped = _extrapolate(extrapolator, integrator, state, t, change, step, log)
+                        average = window_sum / (t - window_start_of_sum)
+                        window_sum, window_start_of_sum = np.zeros_like(state.VU), t
+                        jumped = _extrapolate(extrapolator, integrator, state, average, t, change, step, log)
                         if jumped is not None:
                             # the jump is no part of the relaxation the window and the forecast measure
                             state = window_state = jumped
@@ -286,12 +291,12 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
     return RunResult(status, exit_code, message, run_dir, summary)
 
 
-def _extrapolate(extrapolator: SteadyExtrapolator, integrator, state: ParticleState, t: float, change: float,
-                 step: int, log: RunLog) -> ParticleState | None:
-    """Offer the state at a closed steady window; the extrapolated state if a cycle completed and the EOS
-    admits it (logged either way), else None."""
+def _extrapolate(extrapolator: SteadyExtrapolator, integrator, state: ParticleState, average: np.ndarray,
+                 t: float, change: float, step: int, log: RunLog) -> ParticleState | None:
+    """Offer the window's average state at a closed steady window; the extrapolated state if a cycle completed
+    and the EOS admits it (logged either way), else None."""
     was_active = extrapolator.active
-    limit = extrapolator.offer(t, state.VU, state.V, change)
+    limit = extrapolator.offer(t, average, state.V, change)
     if was_active and not extrapolator.active:
         log.record(step=step, time=t, event="extrapolation_stopped", message=extrapolator.stop_reason)
     if limit is None:

@@ -74,9 +74,12 @@ class SteadyExtrapolator:
     """Cycles of reduced-rank extrapolation toward a steady state (``[time.steady_acceleration] kind = "rre"``).
 
     Late in a relaxation the time stepping is a fixed-point iteration whose error is a handful of slowly
-    decaying modes. Every time a steady window closes (from ``start`` on) the conservative state is sampled;
-    after rank + 2 samples the RRE limit of the samples replaces the state, and the next cycle starts from
-    it. The combination is affine, so total mass and momentum of the samples are kept. The weights of the
+    decaying modes. Every time a steady window closes (from ``start`` on) the caller offers the conservative
+    state averaged over that window; after rank + 2 samples the RRE limit of the samples replaces the state,
+    and the next cycle starts afresh. Averages, not the state at the window's end: the acoustic ringing of a
+    weakly compressible flow (periods L / c, far shorter than a window) would be aliased into the fit, and
+    at 100 x 100 it stalled the extrapolation. A window average obeys the same linear relaxation and has the
+    same limit. The combination is affine, so total mass and momentum of the samples are kept. The weights of the
     least squares are the velocity's (momentum rows, times sqrt V): the steady test is on the velocity.
     The extrapolation stops for good once the change rate is within ``stop_factor`` of the tolerance (the
     last stretch is plain time stepping, so the steady state is the scheme's own) or as soon as a jump did
@@ -99,8 +102,8 @@ class SteadyExtrapolator:
         return (VU[:, 1:1 + self.dim] / np.sqrt(V)[:, None]).ravel()
 
     def offer(self, time: float, VU: np.ndarray, V: np.ndarray, rate: float) -> np.ndarray | None:
-        """A window closed at ``time`` with change rate ``rate``: the extrapolated VU when a cycle completes,
-        else None."""
+        """A window closed at ``time`` with change rate ``rate``, VU the state averaged over it: the
+        extrapolated VU when a cycle completes, else None."""
         if not self.active:
             return None
         if self._rate_before_jump is not None:
@@ -125,7 +128,6 @@ class SteadyExtrapolator:
         self.last_coefficients = gamma
         self.accepted += 1
         self._rate_before_jump = rate
-        self._samples = [limit.copy()]
         return limit
 
     def reject(self) -> None:

@@ -90,7 +90,7 @@ def test_couette_reaches_its_linear_steady_profile_in_fewer_than_half_the_steps(
     """Couette Re 10 (nu = 0.1, L = 1): the start-up's modes decay at n^2 nu pi^2 / L^2 >= 0.987 /s. A state
     whose velocity changes at the tolerance's rate r (1e-6 /s, relative) is about r / 0.987 of the plate speed
     from the steady profile u = y, whichever way it got there. Measured: plain 4,123 steps (t = 15.0 s),
-    L-inf 2.3e-7; rank 2 from t = 2 s: one jump at t = 5 s, 1,648 steps, L-inf 2.5e-7."""
+    L-inf 2.3e-7; rank 2 from t = 2 s on window averages: one jump, 1,923 steps."""
     plain, plain_fields = run_couette(tmp_path, "plain")
     fast, fields = run_couette(tmp_path, "rre", 'time.steady_acceleration = { kind = "rre", rank = 2, start = 2.0 }')
     bound = 1e-6 / 0.987
@@ -117,7 +117,7 @@ def test_an_extrapolated_state_the_eos_does_not_admit_is_refused_and_logged(tmp_
         VU = state.VU.copy()
         VU[:, 1:3] = x[s].reshape(-1, 2) * state.V[:, None]
         VU[0, 0] = state.VU[0, 0] * (1.0 - 0.9 * s)  # the density of particle 0 falls through zero in the limit
-        kept = _extrapolate(extrapolator, sim.integrator, type(state)(state.x, state.V, VU), float(s), 1e-2, s, log)
+        kept = _extrapolate(extrapolator, sim.integrator, state, VU, float(s), 1e-2, s, log)
     log.close()
     assert kept is None
     assert extrapolator.accepted == 0 and extrapolator.rejected == 1 and extrapolator.active
