@@ -25,19 +25,29 @@ def tait_sound_speed(rho, params):
 
 
 @nb.njit(cache=True, inline="always")
+def tait_water_pressure_and_sound_speed(rho, params, scale):
+    """tait_pressure_and_sound_speed for gamma = 7 (water, and every case here), scale = rho0 c0^2 / gamma given,
+    so that a pair kernel forms it once (its stores might alias params, so the compiler cannot hoist it). The
+    products numba's integer power forms (ratio^7 = ratio^3 ratio^4), without its loop: 16% off the 2D pair
+    kernel."""
+    if rho <= 0.0:
+        return np.nan, np.nan
+    ratio = rho / params[0]
+    square = ratio * ratio
+    cube = ratio * square
+    return scale * (cube * (square * square) - 1.0) + params[3], params[1] * cube
+
+
+@nb.njit(cache=True, inline="always")
 def tait_pressure_and_sound_speed(rho, params):
     """Both with one power: c^2 = dp/drho = c0^2 (rho/rho0)^(gamma - 1). NaN for rho <= 0: such a state is
     inadmissible, and NaN makes the detectors see it."""
     rho0, c0, gamma, p0 = params[0], params[1], params[2], params[3]
     if rho <= 0.0:
         return np.nan, np.nan
-    ratio = rho / rho0
     if gamma == 7.0:
-        # water, and every case here: the products numba's integer power forms (ratio^7 = ratio^3 ratio^4),
-        # without its loop; 16% off the 2D pair-flux kernel
-        square = ratio * ratio
-        cube = ratio * square
-        return rho0 * c0 * c0 / gamma * (cube * (square * square) - 1.0) + p0, c0 * cube
+        return tait_water_pressure_and_sound_speed(rho, params, rho0 * c0 * c0 / gamma)
+    ratio = rho / rho0
     ig = int(gamma)
     if ig == gamma and 0 < ig <= 16:
         power = ratio ** ig  # repeated multiplication: several times cheaper than pow()

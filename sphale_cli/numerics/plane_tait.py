@@ -14,7 +14,7 @@ neighbourhoods) takes the generic kernels.
 import numba as nb
 import numpy as np
 
-from .eos import tait_pressure_and_sound_speed
+from .eos import tait_pressure_and_sound_speed, tait_water_pressure_and_sound_speed
 from .flux import RUSANOV_LOW_MACH
 
 
@@ -110,16 +110,11 @@ def _taylor(prim, grad, hess, i, v, d0, d1, q0, q1, q2, order):
 
 @nb.njit(cache=True, inline="always")
 def _tait(rho, eos, water, scale):
-    """eos.tait_pressure_and_sound_speed with rho0 c0^2 / gamma (scale) formed once per call of the kernel:
-    the compiler cannot hoist it, since the kernel's stores might alias eos. Same operations, same order."""
-    if not water:
-        return tait_pressure_and_sound_speed(rho, eos)
-    if rho <= 0.0:
-        return np.nan, np.nan
-    ratio = rho / eos[0]
-    square = ratio * ratio
-    cube = ratio * square
-    return scale * (cube * (square * square) - 1.0) + eos[3], eos[1] * cube
+    """eos.tait_pressure_and_sound_speed, with the water branch's rho0 c0^2 / gamma (scale) formed once per call
+    of the kernel."""
+    if water:
+        return tait_water_pressure_and_sound_speed(rho, eos, scale)
+    return tait_pressure_and_sound_speed(rho, eos)
 
 
 @nb.njit(cache=True, inline="always")
