@@ -173,7 +173,7 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
     extrapolator = (SteadyExtrapolator(acceleration.rank, acceleration.start,
                                        acceleration.stop_factor * steady_tolerance, sim.physics.dim)
                     if acceleration.kind == "rre" else None)
-    window_sum, window_start_of_sum = np.zeros_like(state.VU), t
+    window_sum = np.zeros_like(state.VU)  # the time integral of VU over the open steady window
     start_wall = time.perf_counter()
     with _sigterm_requests_a_stop() as termination:
         try:
@@ -206,12 +206,13 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
                 step += 1
                 change = None
                 if steady_tolerance and t - window_start >= case.time.steady_window * (1.0 - 1e-9):
-                    change = _velocity_change_rate(window_state, state, t - window_start)
+                    span = t - window_start
+                    change = _velocity_change_rate(window_state, state, span)
                     window_state, window_start = state, t
                     forecast.add(t, change)
                     if extrapolator is not None:
-                        average = window_sum / (t - window_start_of_sum)
-                        window_sum, window_start_of_sum = np.zeros_like(state.VU), t
+                        average = window_sum / span
+                        window_sum.fill(0.0)
                         jumped = _extrapolate(extrapolator, integrator, state, average, t, change, step, log)
                         if jumped is not None:
                             # the jump is no part of the relaxation the window and the forecast measure

@@ -93,8 +93,9 @@ class SteadyExtrapolator:
         self._samples: list[np.ndarray] = []
         self._rate_before_jump: float | None = None
         self.active = True
-        self.accepted = 0
-        self.rejected = 0
+        self._limits = 0   # limits offered back
+        self._refused = 0  # of those, the ones the caller found inadmissible
+        self._unsolved = 0
         self.stop_reason: str | None = None
         self.last_coefficients: np.ndarray | None = None
 
@@ -122,20 +123,29 @@ class SteadyExtrapolator:
         try:
             gamma = reduced_rank_extrapolation(np.array([self._weighted(s, V) for s in samples]))
         except np.linalg.LinAlgError:
-            self.rejected += 1
+            self._unsolved += 1
             return None
         limit = np.tensordot(gamma, np.array(samples[:-1]), axes=1)
         self.last_coefficients = gamma
-        self.accepted += 1
+        self._limits += 1
         self._rate_before_jump = rate
         return limit
 
     def reject(self) -> None:
         """The caller found the last extrapolated state inadmissible and kept its own."""
-        self.accepted -= 1
-        self.rejected += 1
+        self._refused += 1
         self._rate_before_jump = None
         self._samples = []
+
+    @property
+    def accepted(self) -> int:
+        """Jumps made."""
+        return self._limits - self._refused
+
+    @property
+    def rejected(self) -> int:
+        """Cycles without a jump: no finite limit, or one the caller refused."""
+        return self._unsolved + self._refused
 
     def _stop(self, reason: str) -> None:
         self.active = False
