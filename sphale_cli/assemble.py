@@ -17,7 +17,7 @@ from .layouts import Disc, Rectangle, cartesian, delaunay_barycentres, perturbed
 from .numerics.eos import STIFFENED, TAIT, tait_density
 from .numerics.flux import RUSANOV, RUSANOV_LOW_MACH
 from .numerics.ghosts import Wall
-from .numerics.integrate import Domain, Integrator, Mood, ParticleState, Physics
+from .numerics.integrate import INTEGRATORS, Domain, Integrator, Mood, ParticleState, Physics
 from .numerics.state import conservative_from_primitive, primitives
 from .problems.blast import blast_initial, uniform_initial
 from .problems.riemann import riemann_initial
@@ -202,6 +202,6 @@ def assemble(case: Case) -> Simulation:
                 delta_rel=case.mood.nad_relative, smooth_extrema=case.mood.smooth_extrema)
     domain = build_domain(case, V)
     state = ParticleState(x=x, V=V, VU=U * V[:, None])
-    integrator = Integrator(physics, mood, domain, state, build_walls(case))
+    integrator = Integrator(physics, mood, domain, state, build_walls(case), INTEGRATORS[case.time.integrator])
     integrator.restore(carried)
     return Simulation(case, physics, mood, domain, integrator, state, start_time, start_note)

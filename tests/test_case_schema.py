@@ -152,6 +152,11 @@ def test_override_creates_missing_tables():
     assert case.fluid.body_force == [-9.81]
 
 
+def test_ssprk43_takes_twice_the_courant_number_of_ssprk3():
+    case = load_case(R1, ['time.integrator="ssprk43"', "time.cfl=2.0", "time.viscous_cfl=2.0"])
+    assert (case.time.integrator, case.time.cfl, case.time.viscous_cfl) == ("ssprk43", 2.0, 2.0)
+
+
 def test_overrides_apply_in_order():
     assert load_case(R1, ["time.end=1e-6", "time.end=3e-6"]).time.end == 3e-6
 
@@ -190,6 +195,9 @@ MALFORMED = [
     ("tammann-gamma-below-one", R2, {"overrides": ["eos.gamma=0.9"]}, ["eos.gamma", "0.9", "greater than 1"]),
     ("cfl-zero", R1, {"overrides": ["time.cfl=0"]}, ["time.cfl", "0", "(0, 1]"]),
     ("cfl-above-one", R1, {"overrides": ["time.cfl=1.5"]}, ["time.cfl", "1.5", "(0, 1]"]),
+    ("cfl-above-the-ssprk43-coefficient", R1, {"overrides": ['time.integrator="ssprk43"', "time.cfl=2.5"]},
+     ["time.cfl", "2.5", "ssprk43", "(0, 2]"]),
+    ("unknown-integrator", R1, {"overrides": ['time.integrator="rk4"']}, ["time.integrator", "rk4", "ssprk43"]),
     ("tait-with-pressure", R1, {"overrides": ["initial.left.pressure=1e5"]},
      ["initial.left.pressure", "100000.0", "tait"]),
     ("tammann-without-pressure", R2,

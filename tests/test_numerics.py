@@ -20,7 +20,7 @@ from sphale_cli.numerics.eos import (STIFFENED, TAIT, stiffened_energy, stiffene
                                      stiffened_sound_speed, tait_density, tait_pressure,
                                      tait_pressure_and_sound_speed, tait_sound_speed)
 from sphale_cli.numerics.flux import rusanov
-from sphale_cli.numerics.integrate import Domain, Integrator, Mood, ParticleState, Physics
+from sphale_cli.numerics.integrate import SSPRK3, SSPRK43, Domain, Integrator, Mood, ParticleState, Physics
 from sphale_cli.numerics.kernels import kernel_derivative, kernel_value
 from sphale_cli.numerics.mls import apply_operators, build_operators
 from sphale_cli.numerics.mood import (PAD_DENSITY, PAD_NOT_FINITE, PAD_OK, PAD_PRESSURE,
@@ -897,6 +897,43 @@ def test_periodic_conservation(dim, frame):
     if frame == "eulerian":
         mom_error = np.abs(total[1:] - total0[1:]).max() / mom_scale
         assert mom_error <= 1e-13, f"{dim}D eulerian: momentum change {mom_error:.2e} of sum V rho(|u|+c), expected 0"
+
+
+# ------------------------------------------------------------------------------------
+# Time integration: both SSP Runge-Kutta schemes are third order
+# ------------------------------------------------------------------------------------
+@pytest.mark.parametrize("lagrangian", [False, True], ids=["eulerian", "lagrangian"])
+def test_ssp_runge_kutta_schemes_converge_at_third_order_in_time(lagrangian):
+    """A smooth periodic acoustic wave (1D Tait, order 3, MOOD off) to a fixed time with 12, 24 and 48 steps,
+    against the same discretisation with 384 steps: the semi-discrete system is the same, so the differences are
+    the time integrator's alone and fall as dt^3 for SSPRK(3,3) and SSPRK(4,3) (measured: 3.00 for both, in both
+    frames). SSPRK(4,3)'s stability function adds z^4/48 to SSPRK(3,3)'s Taylor polynomial: its error constant is
+    smaller (half, measured), not its order."""
+    eos = np.array([1000.0, 10.0, 7.0, 0.0])
+    n, length = 64, 1.0
+    x, V = cartesian([[0.0, length]], [n])
+    phase = 2.0 * np.pi * x[:, 0] / length
+    rho = 1000.0 * (1.0 + 1e-2 * np.sin(phase))
+    velocity = (0.1 * np.sin(phase))[:, None]
+    U = conservative_from_primitive(rho, velocity, None, TAIT, eos)
+    physics = Physics(dim=1, eos_kind=TAIT, eos=eos, lagrangian=lagrangian, beta=2.0)
+    domain = Domain(lower=np.zeros(2), period=np.array([length, 0.0]))
+    end = 0.1 * length / 10.0  # a tenth of an acoustic crossing; 12 steps are each 0.27 h / c
+
+    def run(stages, steps):
+        state = ParticleState(x.copy(), V.copy(), U * V[:, None])
+        integrator = Integrator(physics, Mood(cascade=(3,), enabled=False), domain, state, stages=stages)
+        for _ in range(steps):
+            state, _ = integrator.step(state, end / steps)
+        return state.VU
+
+    for name, stages in (("SSPRK(3,3)", SSPRK3), ("SSPRK(4,3)", SSPRK43)):
+        reference = run(stages, 384)
+        errors = [np.abs(run(stages, steps) - reference).max() for steps in (12, 24, 48)]
+        orders = [math.log2(errors[k] / errors[k + 1]) for k in range(2)]
+        assert errors[-1] > 1e3 * EPS * np.abs(reference).max(), f"{name}: set-up, the error is round-off"
+        # the reference's own error is (48 / 384)^3 = 2e-3 of the finest error: observed order within 3 +- 0.2
+        assert all(2.8 <= order <= 3.2 for order in orders), f"{name}: observed orders {orders}, expected 3"
 
 
 # ------------------------------------------------------------------------------------

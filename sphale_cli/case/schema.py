@@ -358,6 +358,9 @@ class Mood(Section):
 
 
 # --- [time] ---------------------------------------------------------------------------
+SSP_COEFFICIENTS = {"ssprk3": 1.0, "ssprk43": 2.0}  # the step's multiple of a forward-Euler step it stays SSP at
+
+
 class SteadyAcceleration(Section):
     """Reach a steady state in fewer steps; the steady state is the scheme's own."""
     kind: Literal["none", "rre"] = Field(
@@ -376,9 +379,13 @@ class SteadyAcceleration(Section):
 
 class Time(Section):
     end: PositiveFloat = Field(description="Final simulation time [s].")
-    cfl: float = Field(0.4, description="Courant number on h / (c + |u - w|), in (0, 1].")
-    viscous_cfl: float = Field(0.125, description="Viscous limit dt <= viscous_cfl h^2 rho / mu, in (0, 1].")
-    integrator: Literal["ssprk3"] = Field("ssprk3", description="Shu-Osher third-order SSP Runge-Kutta.")
+    integrator: Literal["ssprk3", "ssprk43"] = Field(
+        "ssprk3", description="ssprk3: the paper's three-stage third-order SSP Runge-Kutta (Shu-Osher), SSP "
+        "coefficient 1. ssprk43: four-stage third-order SSP Runge-Kutta (Spiteri-Ruuth), SSP coefficient 2: SSP "
+        "at twice ssprk3's step for 4/3 of its work, 1.5 times fewer flux evaluations per unit time.")
+    cfl: float = Field(0.4, description="Courant number on h / (c + |u - w|), in (0, C], C the integrator's SSP "
+                       "coefficient (1 for ssprk3, 2 for ssprk43).")
+    viscous_cfl: float = Field(0.125, description="Viscous limit dt <= viscous_cfl h^2 rho / mu, in (0, C] as cfl.")
     max_steps: int = Field(1_000_000, gt=0, description="Stop with an error after this many steps.")
     steady_tolerance: PositiveFloat | None = Field(
         None, description="Stop early, as a success, when the relative change of the velocity field per unit "
@@ -398,9 +405,12 @@ class Time(Section):
 
     @field_validator("cfl", "viscous_cfl")
     @classmethod
-    def _unit_interval(cls, value: float, info) -> float:
-        if not (math.isfinite(value) and 0.0 < value <= 1.0):
-            raise ValueError(f"{info.field_name} = {value} is not allowed: it must lie in (0, 1]")
+    def _within_the_ssp_coefficient(cls, value: float, info) -> float:
+        integrator = info.data.get("integrator", "ssprk3")
+        limit = SSP_COEFFICIENTS[integrator]
+        if not (math.isfinite(value) and 0.0 < value <= limit):
+            raise ValueError(f"{info.field_name} = {value} is not allowed: with integrator = {integrator!r} it must "
+                             f"lie in (0, {limit:g}] (the integrator's SSP coefficient)")
         return value
 
 

@@ -1,4 +1,4 @@
-"""Third-order SSP Runge-Kutta (Shu-Osher) with the MOOD loop at every stage.
+"""Third-order SSP Runge-Kutta (Shu-Osher form) with the MOOD loop at every stage.
 
 This module only sequences compiled kernels: Python runs a few calls per stage,
 never a loop over particles or pairs.
@@ -25,8 +25,13 @@ from .rates import compute_rates, pair_fluxes
 from .state import primitives
 from .viscous import CORRECTED, HESSIAN, PAPER, add_rows, gradient_correction, hessian_viscous_rates, viscous_rates
 
-# Shu-Osher form: y_{k+1} = a0 y_0 + a1 (y_k + dt L(y_k))
-SSPRK3 = ((0.0, 1.0), (0.75, 0.25), (1.0 / 3.0, 2.0 / 3.0))
+# Shu-Osher form: y_{k+1} = a0 y_0 + a1 (y_k + f dt L(y_k)), one (a0, a1, f) per stage.
+# SSPRK(3,3), Shu & Osher 1988: SSP coefficient 1, three evaluations per step.
+SSPRK3 = ((0.0, 1.0, 1.0), (0.75, 0.25, 1.0), (1.0 / 3.0, 2.0 / 3.0, 1.0))
+# SSPRK(4,3), Kraaijevanger 1991 / Spiteri & Ruuth 2002: SSP coefficient 2, four evaluations per step, so it takes
+# twice SSPRK(3,3)'s step for 4/3 of its work: 1.5 times fewer evaluations per unit of simulated time.
+SSPRK43 = ((0.0, 1.0, 0.5), (0.0, 1.0, 0.5), (2.0 / 3.0, 1.0 / 3.0, 0.5), (0.0, 1.0, 0.5))
+INTEGRATORS = {"ssprk3": SSPRK3, "ssprk43": SSPRK43}
 
 
 @dataclass(frozen=True)
@@ -210,11 +215,13 @@ def _stable_dt(h, c, prim, dim, lagrangian, viscosity, cfl, viscous_cfl):
 
 
 class Integrator:
-    """Advances a ParticleState by one SSP-RK3 step; the Eulerian frame builds its geometry once."""
+    """Advances a ParticleState by one SSP Runge-Kutta step (stages: SSPRK3 or SSPRK43); the Eulerian frame builds
+    its geometry once."""
 
     def __init__(self, physics: Physics, mood: Mood, domain: Domain, state: ParticleState,
-                 walls: tuple[Wall, ...] = ()):
+                 walls: tuple[Wall, ...] = (), stages: tuple[tuple[float, float, float], ...] = SSPRK3):
         self.physics = physics
+        self.stages = stages
         self.walls = tuple(walls)
         self.mood = mood
         self.domain = domain
@@ -310,8 +317,8 @@ class Integrator:
         yk = state
         order = np.full(state.V.size, self.top_order, dtype=np.int8)
         iterations = 0
-        for a0, a1 in SSPRK3:
-            yk, ppd, extra = self._stage(y0, yk, dt, a0, a1)
+        for a0, a1, fraction in self.stages:
+            yk, ppd, extra = self._stage(y0, yk, fraction * dt, a0, a1)
             np.minimum(order, ppd, out=order)
             iterations += extra
             # MOOD cannot repair an inadmissible order-1 update (or MOOD is off): stop before it spreads
