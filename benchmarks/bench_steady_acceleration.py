@@ -29,7 +29,9 @@ QUIET = ["output.every=1000.0", 'output.formats=["hdf5"]']
 SCENES = {
     "couette": ("cases/ci/couette_re10.toml", ["time.end=40.0"], {"rank": "2", "start": "2.0"}),
     "cavity_re100": ("cases/ci/cavity_re100.toml", [], {}),
-    "cavity_re1000_30": ("cases/cavity_re1000.toml", ["particles.count=[30, 30]", "time.cfl=0.8"], {}),
+    # the measurements in docs/schemes.md were made with ssprk3 at CFL 0.8, before the case moved to ssprk43
+    "cavity_re1000_30": ("cases/cavity_re1000.toml",
+                         ["particles.count=[30, 30]", "time.cfl=0.8", 'time.integrator="ssprk3"'], {}),
 }
 REFERENCE_TIGHTENING = 1e-3
 

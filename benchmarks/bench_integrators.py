@@ -1,0 +1,74 @@
+"""The two SSP Runge-Kutta integrators side by side: work (steps, rate evaluations, solve time) and error.
+
+    python benchmarks/bench_integrators.py [--only SCENE ...] [--threads N]
+
+Each scene runs with `time.integrator = "ssprk3"` at its Courant number and with `"ssprk43"` at twice it (the
+ratio of their SSP coefficients), and again with `"ssprk43"` at 4/3 of it (the same evaluations per unit of
+simulated time as ssprk3) where `--equal-cost` is given. The table gives steps, rate evaluations (steps x
+stages, which do not depend on the machine), simulated time, solve seconds and the scene's error norms from
+`sphale compare`. The steady scenes stop on their own steady test, so their simulated time is an outcome too.
+"""
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+from sphale_cli.assemble import assemble
+from sphale_cli.case import case_to_toml, load_case
+from sphale_cli.compare import compare_run, load_run
+from sphale_cli.convergence import flatten_errors
+from sphale_cli.driver import run_simulation
+from sphale_cli.numerics.integrate import INTEGRATORS
+
+QUIET = ["output.every=1000.0", 'output.formats=["hdf5"]']
+# scene: (case, overrides, ssprk3's Courant number, the error norms shown)
+SCENES = {
+    "cavity_re100_30": ("cases/ci/cavity_re100.toml", [], 0.8, ["u_centreline.rms", "v_centreline.rms"]),
+    "cavity_re1000_30": ("cases/cavity_re1000.toml", ["particles.count=[30, 30]"], 1.0,
+                         ["u_centreline.rms", "v_centreline.rms"]),
+    "taylor_green_re100_dx50": ("cases/taylor_green_re100.toml", ["particles.spacing=0.02", "time.end=1.0"], 0.4,
+                                ["kinetic_energy.final", "velocity.L2", "pressure.L2"]),
+    "riemann_r1": ("cases/riemann_r1.toml", [], 0.4, ["density.L1", "velocity.L1", "velocity.overshoot"]),
+    "riemann_r1_eulerian": ("cases/riemann_r1_eulerian.toml", [], 0.4,
+                            ["density.L1", "velocity.L1", "velocity.overshoot"]),
+    "riemann_r2": ("cases/riemann_r2.toml", [], 0.4, ["pressure.L1", "density.overshoot", "velocity.overshoot"]),
+}
+
+
+def run(case_file: str, overrides: list[str], directory: Path, threads: int | None):
+    case = load_case(case_file, overrides + QUIET)
+    if threads:
+        import numba
+        numba.set_num_threads(threads)
+    result = run_simulation(assemble(case), directory, case_to_toml(case))
+    return result.summary, flatten_errors(compare_run(load_run(result.run_dir))["errors"])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--only", choices=sorted(SCENES), nargs="+", default=list(SCENES))
+    parser.add_argument("--threads", type=int, default=None, help="Numba threads (default: all)")
+    parser.add_argument("--equal-cost", action="store_true", help="also ssprk43 at 4/3 of ssprk3's CFL")
+    args = parser.parse_args()
+    header = f"{'scene':24} {'integrator':10} {'cfl':>6} {'steps':>7} {'evals':>7} {'t_end':>9} {'solve s':>8}  errors"
+    print(header)
+    print("-" * len(header))
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in args.only:
+            case_file, overrides, cfl, norms = SCENES[name]
+            variants = [("ssprk3", cfl), ("ssprk43", 2.0 * cfl)]
+            if args.equal_cost:
+                variants.append(("ssprk43", 4.0 / 3.0 * cfl))
+            for integrator, courant in variants:
+                settings = overrides + [f'time.integrator="{integrator}"', f"time.cfl={courant!r}"]
+                summary, errors = run(case_file, settings, Path(tmp) / f"{name}_{integrator}_{courant:g}",
+                                      args.threads)
+                evaluations = summary["steps"] * len(INTEGRATORS[integrator])
+                shown = "  ".join(f"{norm} {errors.get(norm, float('nan')):.4e}" for norm in norms)
+                print(f"{name:24} {integrator:10} {courant:>6.3g} {summary['steps']:>7} {evaluations:>7} "
+                      f"{summary['final_time']:>9.4g} {summary['wall_seconds']['solve']:>8.1f}  {shown}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
