@@ -174,6 +174,7 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
                                        acceleration.stop_factor * steady_tolerance, sim.physics.dim)
                     if acceleration.kind == "rre" else None)
     window_sum = np.zeros_like(state.VU)  # the time integral of VU over the open steady window
+    last_change = None
     start_wall = time.perf_counter()
     with _sigterm_requests_a_stop() as termination:
         try:
@@ -208,6 +209,7 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
                 if steady_tolerance and t - window_start >= case.time.steady_window * (1.0 - 1e-9):
                     span = t - window_start
                     change = _velocity_change_rate(window_state, state, span)
+                    last_change = change
                     window_state, window_start = state, t
                     forecast.add(t, change)
                     if extrapolator is not None:
@@ -249,6 +251,11 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
             status, exit_code = "terminated", EXIT_TERMINATED
             message = f"terminated (SIGTERM) at step {step}, t = {t:.6g}; final snapshot written"
         finally:
+            if status == "completed" and steady_tolerance:
+                # a run asked for a steady state that ends on its clock has none, and must say so
+                rate = ("no steady window closed" if last_change is None
+                        else f"the last change rate {last_change:.3g} /s")
+                message += f"; not steady: {rate}, time.steady_tolerance = {steady_tolerance:g}"
             snapshots.write(state, order, t, step)
             snapshots.close()
             log.record(step=step, time=t, event=status, message=message)

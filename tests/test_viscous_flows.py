@@ -112,6 +112,8 @@ def test_cavity_spins_up_its_primary_vortex_without_blowing_up(tmp_path):
     v_right = np.interp(0.75, lines["x"], lines["v"])
     assert u_mid < 0.0 < v_left and v_right < 0.0, (u_mid, v_left, v_right)
     assert np.abs(final["velocity"]).max() < 1.5  # the lid moves at 1
+    # t = 5 s is far from the steady state the case asks for (1e-4 /s): the run ends on its clock and says so
+    assert result.status == "completed" and "not steady: the last change rate" in result.message, result.message
 
 
 def test_cavity_reaches_a_steady_state_that_matches_ghia(tmp_path):
