@@ -27,6 +27,9 @@ SCENES = {
     "cavity_re100_30": ("cases/ci/cavity_re100.toml", [], 0.8, ["u_centreline.rms", "v_centreline.rms"]),
     "cavity_re1000_30": ("cases/cavity_re1000.toml", ["particles.count=[30, 30]"], 1.0,
                          ["u_centreline.rms", "v_centreline.rms"]),
+    # MOOD on at four particles per half wavelength: ssprk43 at twice the step trips the NAD (docs/schemes.md)
+    "taylor_green_re100_dx25": ("cases/taylor_green_re100.toml", ["particles.spacing=0.04", "time.end=1.0"], 0.4,
+                                ["kinetic_energy.final", "velocity.L2", "pressure.L2"]),
     "taylor_green_re100_dx50": ("cases/taylor_green_re100.toml", ["particles.spacing=0.02", "time.end=1.0"], 0.4,
                                 ["kinetic_energy.final", "velocity.L2", "pressure.L2"]),
     "riemann_r1": ("cases/riemann_r1.toml", [], 0.4, ["density.L1", "velocity.L1", "velocity.overshoot"]),
