@@ -36,6 +36,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_blast_2d.py
 	$(BIN)/python benchmarks/bench_viscous_2d.py
 	$(BIN)/python benchmarks/bench_steady_acceleration.py
+	$(BIN)/python benchmarks/bench_integrators.py
 
 reproduce: $(STAMP)
 	$(BIN)/python -m sphale_cli.reproduce $(ARGS)

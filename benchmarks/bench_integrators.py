@@ -14,14 +14,13 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from sphale_cli.assemble import assemble
-from sphale_cli.case import case_to_toml, load_case
+import numba
+from quiet_runs import run_quietly
+
 from sphale_cli.compare import compare_run, load_run
 from sphale_cli.convergence import flatten_errors
-from sphale_cli.driver import run_simulation
 from sphale_cli.numerics.integrate import INTEGRATORS
 
-QUIET = ["output.every=1000.0", 'output.formats=["hdf5"]']
 # scene: (case, overrides, ssprk3's Courant number, the error norms shown)
 SCENES = {
     "cavity_re100_30": ("cases/ci/cavity_re100.toml", [], 0.8, ["u_centreline.rms", "v_centreline.rms"]),
@@ -39,12 +38,8 @@ SCENES = {
 }
 
 
-def run(case_file: str, overrides: list[str], directory: Path, threads: int | None):
-    case = load_case(case_file, overrides + QUIET)
-    if threads:
-        import numba
-        numba.set_num_threads(threads)
-    result = run_simulation(assemble(case), directory, case_to_toml(case))
+def run(case_file: str, overrides: list[str], directory: Path):
+    result = run_quietly(case_file, overrides, directory)
     return result.summary, flatten_errors(compare_run(load_run(result.run_dir))["errors"])
 
 
@@ -54,6 +49,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=None, help="Numba threads (default: all)")
     parser.add_argument("--equal-cost", action="store_true", help="also ssprk43 at 4/3 of ssprk3's CFL")
     args = parser.parse_args()
+    if args.threads:
+        numba.set_num_threads(args.threads)
     header = f"{'scene':24} {'integrator':10} {'cfl':>6} {'steps':>7} {'evals':>7} {'t_end':>9} {'solve s':>8}  errors"
     print(header)
     print("-" * len(header))
@@ -65,8 +62,7 @@ def main() -> None:
                 variants.append(("ssprk43", 4.0 / 3.0 * cfl))
             for integrator, courant in variants:
                 settings = overrides + [f'time.integrator="{integrator}"', f"time.cfl={courant!r}"]
-                summary, errors = run(case_file, settings, Path(tmp) / f"{name}_{integrator}_{courant:g}",
-                                      args.threads)
+                summary, errors = run(case_file, settings, Path(tmp) / f"{name}_{integrator}_{courant:g}")
                 evaluations = summary["steps"] * len(INTEGRATORS[integrator])
                 shown = "  ".join(f"{norm} {errors.get(norm, float('nan')):.4e}" for norm in norms)
                 print(f"{name:24} {integrator:10} {courant:>6.3g} {summary['steps']:>7} {evaluations:>7} "

@@ -19,13 +19,11 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from quiet_runs import run_quietly
 
-from sphale_cli.assemble import assemble
-from sphale_cli.case import case_to_toml, load_case
+from sphale_cli.case import load_case
 from sphale_cli.compare import load_run
-from sphale_cli.driver import run_simulation
 
-QUIET = ["output.every=1000.0", 'output.formats=["hdf5"]']
 SCENES = {
     "couette": ("cases/ci/couette_re10.toml", ["time.end=40.0"], {"rank": "2", "start": "2.0"}),
     "cavity_re100": ("cases/ci/cavity_re100.toml", [], {}),
@@ -41,8 +39,7 @@ def acceleration(options: dict[str, str]) -> str:
 
 
 def run(case_file: str, overrides: list[str], directory: Path):
-    case = load_case(case_file, overrides + QUIET)
-    result = run_simulation(assemble(case), directory, case_to_toml(case))
+    result = run_quietly(case_file, overrides, directory)
     return result.summary, load_run(result.run_dir).fields["velocity"]
 
 

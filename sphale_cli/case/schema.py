@@ -358,7 +358,9 @@ class Mood(Section):
 
 
 # --- [time] ---------------------------------------------------------------------------
-SSP_COEFFICIENTS = {"ssprk3": 1.0, "ssprk43": 2.0}  # the step's multiple of a forward-Euler step it stays SSP at
+# The step's multiple of a forward-Euler step each integrator stays SSP at; the stages themselves are
+# numerics.integrate.INTEGRATORS (the case layer does not import the numerics).
+SSP_COEFFICIENTS = {"ssprk3": 1.0, "ssprk43": 2.0}
 
 
 class SteadyAcceleration(Section):

@@ -329,7 +329,8 @@ class Integrator:
         fallbacks = int(np.count_nonzero(order < self.top_order))
         return yk, StepReport(order, iterations, fallbacks)
 
-    def _stage(self, y0: ParticleState, yk: ParticleState, dt: float, a0: float, a1: float):
+    def _stage(self, y0: ParticleState, yk: ParticleState, stage_dt: float, a0: float, a1: float):
+        """a0 y0 + a1 (yk + stage_dt L(yk)), with MOOD's loop; stage_dt is the stage's fraction of the step."""
         timer = self.timer
         geo = self.geometry(yk)
         n = yk.V.size
@@ -392,7 +393,7 @@ class Integrator:
                                   pairs)
                 if self.viscous:
                     add_rows(active, self._dVU, self._dVU_viscous)
-                _combine(active, a0, a1, dt, self.physics.lagrangian, y0.x, y0.V, y0.VU, yk.x, yk.V, yk.VU,
+                _combine(active, a0, a1, stage_dt, self.physics.lagrangian, y0.x, y0.V, y0.VU, yk.x, yk.V, yk.VU,
                          self._dx, self._dV, self._dVU, out.x, out.V, out.VU)
 
         evaluate(everyone, "fluxes")
@@ -402,7 +403,7 @@ class Integrator:
             with timer("mood_detect"):
                 bounds = plane_tait.local_bounds if self.plane_tait else local_bounds
                 lower, upper = bounds(geo.start, geo.index, U_read)
-                shift = self._source_shift(prim[:n], a1 * dt, Uk.shape[1])
+                shift = self._source_shift(prim[:n], a1 * stage_dt, Uk.shape[1])
             check = everyone
             while True:
                 with timer("mood_detect"):
