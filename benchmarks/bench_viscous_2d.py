@@ -23,6 +23,8 @@ from sphale_cli.assemble import assemble
 from sphale_cli.case import load_case
 
 PHASES = ("mls_derivatives", "viscous", "fluxes", "mood_detect", "mood_recompute")
+# the figures are per full three-stage step (the measure), whatever integrator a case ships with
+THREE_STAGE = ['time.integrator="ssprk3"', "time.cfl=0.4", 'mood.nad_bounds="stage"']
 PAPER_SCHEME = ['scheme.flux="rusanov"', 'scheme.viscous_operator="paper"', "scheme.mls_support=4.0"]
 RUNS = [
     ("taylor_green Re100 dx=1/50", "cases/taylor_green_re100.toml", ["particles.spacing=0.02"]),
@@ -40,7 +42,7 @@ RUNS = [
 
 
 def measure(case_file: str, overrides: list[str], steps: int, fast_path: bool = True) -> dict:
-    case = load_case(case_file, overrides)
+    case = load_case(case_file, overrides + THREE_STAGE)
     sim = assemble(case)
     integrator, state = sim.integrator, sim.initial
     integrator.plane_tait = integrator.plane_tait and fast_path

@@ -199,7 +199,8 @@ def assemble(case: Case) -> Simulation:
                       flux_kind=FLUXES[case.scheme.flux], mach_floor=case.scheme.mach_floor)
     mood = Mood(cascade=tuple(case.scheme.order_cascade()), enabled=case.mood.enabled, pad=case.mood.pad,
                 nad=case.mood.nad, delta_abs=case.mood.nad_absolute * nad_scales(case, U, eos_kind, eos),
-                delta_rel=case.mood.nad_relative, smooth_extrema=case.mood.smooth_extrema)
+                delta_rel=case.mood.nad_relative, smooth_extrema=case.mood.smooth_extrema,
+                nad_bounds_include_step_start=case.mood.nad_bounds == "stage_and_step")
     domain = build_domain(case, V)
     state = ParticleState(x=x, V=V, VU=U * V[:, None])
     integrator = Integrator(physics, mood, domain, state, build_walls(case), INTEGRATORS[case.time.integrator])

@@ -198,6 +198,7 @@ MALFORMED = [
     ("cfl-above-the-ssprk43-coefficient", R1, {"overrides": ['time.integrator="ssprk43"', "time.cfl=2.5"]},
      ["time.cfl", "2.5", "ssprk43", "(0, 2]"]),
     ("unknown-integrator", R1, {"overrides": ['time.integrator="rk4"']}, ["time.integrator", "rk4", "ssprk43"]),
+    ("unknown-nad-bounds", R1, {"overrides": ['mood.nad_bounds="step"']}, ["mood.nad_bounds", "step", "stage_and_step"]),
     ("tait-with-pressure", R1, {"overrides": ["initial.left.pressure=1e5"]},
      ["initial.left.pressure", "100000.0", "tait"]),
     ("tammann-without-pressure", R2,

@@ -1233,7 +1233,7 @@ def test_pair_fluxes_reproduce_the_per_row_evaluation_exactly(monkeypatch, case_
     integrator.plane_tait = False  # the generic kernels (the fast path is held to them in test_plane_tait.py)
     for _ in range(2):
         state, _ = integrator.step(state, 0.5 * integrator.stable_dt(state, 0.4, 0.125))
-    assert len(checked) == 6
+    assert len(checked) == 2 * len(integrator.stages)  # every stage of both steps
 
 
 def test_a_lagrangian_geometry_solves_its_pairs_in_place():

@@ -32,9 +32,10 @@ def taylor_green(tmp_path_factory):
 
 def test_taylor_green_velocity_error_converges_at_better_than_second_order(taylor_green):
     """Measured (sphale convergence cases/taylor_green_re100.toml --vary particles.spacing=0.04,0.02,0.01
-    --set time.end=1.0): velocity L2 2.74e-2, 3.12e-3, 2.19e-4, orders 3.13 and 3.83, with the
-    fourth-order viscous operator and the low-Mach flux; the paper's scheme gave 2.6 on the first
-    rung. 2.5 is the target the scheme is held to."""
+    --set time.end=1.0): velocity L2 2.72e-2, 3.12e-3, 2.18e-4, orders 3.12 and 3.84, with the
+    fourth-order viscous operator and the low-Mach flux (2.74e-2, 3.12e-3, 2.19e-4 with ssprk3 and
+    the paper's NAD bounds); the paper's scheme gave 2.6 on the first rung. 2.5 is the target the
+    scheme is held to."""
     coarse = taylor_green[0.04]["errors"]["velocity"]["L2"]
     fine = taylor_green[0.02]["errors"]["velocity"]["L2"]
     order = math.log(coarse / fine) / math.log(2.0)
@@ -42,7 +43,7 @@ def test_taylor_green_velocity_error_converges_at_better_than_second_order(taylo
 
 
 def test_taylor_green_kinetic_energy_within_its_discretisation_error(taylor_green):
-    """The same ladder's kinetic-energy error at t* = 1: -7.6% at dx = 1/25, -0.88% at 1/50,
+    """The same ladder's kinetic-energy error at t* = 1: -7.5% at dx = 1/25, -0.88% at 1/50,
     +0.048% at 1/100 (the paper's scheme: -30% and -3.4%). At 1/50 the scheme must stay within
     the 1% the case is judged on at every snapshot, and may gain no more energy than the finer
     rung's measured +0.05% (the sign flips between 1/50 and 1/100): 0.1%."""
@@ -281,3 +282,33 @@ def test_couette_start_keeps_its_rows_uniform(tmp_path):
     final = report["profiles"][-1]
     assert max(final["u_spread"]) < 1e-6, max(final["u_spread"])
     assert report["errors"]["velocity"]["Linf"] < 1e-5, report["errors"]
+
+
+@pytest.fixture(scope="module")
+def coarse_vortex_ssprk3(tmp_path_factory):
+    """The coarsest Taylor-Green rung with the paper's integrator and NAD: the reference of the next test."""
+    return run_case(tmp_path_factory.mktemp("tg_ssprk3"), TG, "particles.spacing=0.04", "output.every=0.25",
+                    'time.integrator="ssprk3"', "time.cfl=0.4", 'mood.nad_bounds="stage"')[1]
+
+
+@pytest.mark.parametrize("nad_bounds", ["stage", "stage_and_step"])
+def test_ssprk43_keeps_the_coarse_vortex_at_top_order_with_bounds_over_the_step_start(tmp_path, coarse_vortex_ssprk3,
+                                                                                      nad_bounds):
+    """ssprk43's third stage is 2/3 y0 + 1/3 (y2 + dt/2 L(y2)): a blend of the step's start and a state a step
+    and a half ahead. A decaying extremum leaves the bounds of y2's neighbourhood there, so the paper's NAD
+    (bounds from the stage's input alone) flags the coarse vortex: at dx = 1/25, CFL 0.8, 13% of the particles
+    fall to order 1 and 99.6% of the kinetic energy is gone by t* = 1. Bounds over both states are the range
+    a convex blend can reach; with them nothing is flagged. The energy error is then the three-stage run's:
+    measured -7.5291% for ssprk43 at 0.8 and for ssprk3 at 0.4 with either bounds, -7.5870% for ssprk3 with
+    the paper's (which flags 1e-4 of the particle-steps). 1e-3 of the energy is that gap with room; the space
+    error it sits on is 7.5%."""
+    _, report = run_case(tmp_path, TG, "particles.spacing=0.04", "output.every=0.25", 'time.integrator="ssprk43"',
+                         "time.cfl=0.8", f'mood.nad_bounds="{nad_bounds}"')
+    energy = report["errors"]["kinetic_energy"]["final"]
+    if nad_bounds == "stage":
+        assert report["mood"]["mean_fallback_fraction"] > 0.05, report["mood"]
+        assert energy < -0.5
+    else:
+        assert report["mood"]["mean_fallback_fraction"] == 0.0, report["mood"]
+        reference = coarse_vortex_ssprk3["errors"]["kinetic_energy"]["final"]
+        assert energy == pytest.approx(reference, abs=1e-3), (energy, reference)

@@ -350,6 +350,11 @@ class Mood(Section):
                           "direction (the u2 relaxation of Diot, Clain & Loubere 2012). On by default: R1 and "
                           "the blast are unchanged to every printed digit, R2 within 0.2% of its density "
                           "overshoot (docs/schemes.md). false: the paper's NAD.")
+    nad_bounds: Literal["stage", "stage_and_step"] = Field(
+        "stage", description="The states the NAD takes its bounds from. stage: the state the Runge-Kutta stage "
+                             "starts from (the paper). stage_and_step: that state and the step's start, since an "
+                             "SSP stage a0 y0 + a1 (yk + dt L(yk)) is a convex blend of the two; it keeps "
+                             "ssprk43's half-step stages from flagging smooth flow (docs/schemes.md).")
     nad_scale: Literal["initial_magnitude", "none"] = Field(
         "initial_magnitude",
         description="initial_magnitude: delta_abs is multiplied, per conservative variable, by its global "

@@ -67,6 +67,7 @@ class Mood:
     delta_abs: np.ndarray = field(default_factory=lambda: np.zeros(0))
     delta_rel: float = 1e-3
     smooth_extrema: bool = False  # accept NAD violations at smooth extrema (u2 relaxation)
+    nad_bounds_include_step_start: bool = False  # NAD bounds over the stage's input and the step's start
 
 
 @dataclass
@@ -403,6 +404,11 @@ class Integrator:
             with timer("mood_detect"):
                 bounds = plane_tait.local_bounds if self.plane_tait else local_bounds
                 lower, upper = bounds(geo.start, geo.index, U_read)
+                if mood.nad_bounds_include_step_start and a0 > 0.0:
+                    # the stage blends y0 back in: its admissible range spans both states' neighbourhoods
+                    lower0, upper0 = bounds(geo.start, geo.index, self._extended_conservative(y0, ghosts, bend))
+                    np.minimum(lower, lower0, out=lower)
+                    np.maximum(upper, upper0, out=upper)
                 shift = self._source_shift(prim[:n], a1 * stage_dt, Uk.shape[1])
             check = everyone
             while True:
@@ -453,14 +459,18 @@ class Integrator:
                 bent_slopes(ghosts, grad, hess, n, carried)
         return (grad, hess), slip, viscous_grad, velocity_hessian
 
+    def _extended_conservative(self, state: ParticleState, ghosts, bend: np.ndarray | None) -> np.ndarray:
+        """U of the fluid rows, then of the ghosts built from this state (as a stage builds them)."""
+        U = state.U
+        if ghosts is None:
+            return U
+        prim, p, c = primitives(U, self.physics.eos_kind, self.physics.eos)
+        return extend_fields(ghosts, prim, U, state.V, p, c, self.energy, bend)[1]
+
     def _not_smooth(self, flagged, candidate: ParticleState, geo: Geometry, ghosts, lower, upper, shift):
         """Drop from flagged the smooth extrema of the candidate (its MLS curvature keeps its sign)."""
         mood = self.mood
-        U = candidate.U
-        U_all = U
-        if ghosts is not None:
-            prim, p, c = primitives(U, self.physics.eos_kind, self.physics.eos)
-            _, U_all, _, _, _ = extend_fields(ghosts, prim, U, candidate.V, p, c, self.energy)
+        U_all = self._extended_conservative(candidate, ghosts, None)
         around = neighbourhood(flagged, geo.start, geo.index, candidate.V.size)
         curvature = hessians_at(around, geo.start, geo.index, geo.hess_w, U_all)
         return keep_unsmooth(flagged, candidate.VU, candidate.V, candidate.x, lower, upper, mood.delta_abs,

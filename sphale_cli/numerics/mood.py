@@ -2,7 +2,8 @@
 
 The NAD is the relaxed discrete maximum principle of eqs. 10-11 on every conservative
 variable, against the solution the Runge-Kutta stage started from, over the particle
-and its neighbours.
+and its neighbours (or, as the caller chooses, over that solution and the step's start,
+which an SSP stage blends back in: the bounds of both, merged).
 """
 import numba as nb
 import numpy as np
