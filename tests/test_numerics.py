@@ -936,6 +936,19 @@ def test_ssp_runge_kutta_schemes_converge_at_third_order_in_time(lagrangian):
         assert all(2.8 <= order <= 3.2 for order in orders), f"{name}: observed orders {orders}, expected 3"
 
 
+def test_the_schema_s_ssp_coefficients_are_those_of_the_integrators_stages():
+    """The case layer keeps its own table of SSP coefficients (it does not import the numerics). In Shu-Osher
+    form with non-negative weights each stage is a convex blend around a forward-Euler step of f dt, so the
+    scheme is SSP up to dt = C dt_FE with C = 1 / max f."""
+    from sphale_cli.case.schema import SSP_COEFFICIENTS
+    from sphale_cli.numerics.integrate import INTEGRATORS
+
+    assert set(SSP_COEFFICIENTS) == set(INTEGRATORS)
+    for name, stages in INTEGRATORS.items():
+        assert all(a0 >= 0.0 and a1 > 0.0 and a0 + a1 == pytest.approx(1.0) for a0, a1, _ in stages), name
+        assert SSP_COEFFICIENTS[name] == pytest.approx(1.0 / max(f for _, _, f in stages)), name
+
+
 # ------------------------------------------------------------------------------------
 # Lagrangian kinematics: a free uniform expansion is reproduced exactly
 # ------------------------------------------------------------------------------------

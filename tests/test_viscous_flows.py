@@ -292,8 +292,8 @@ def coarse_vortex_ssprk3(tmp_path_factory):
 
 
 @pytest.mark.parametrize("nad_bounds", ["stage", "stage_and_step"])
-def test_ssprk43_keeps_the_coarse_vortex_at_top_order_with_bounds_over_the_step_start(tmp_path, coarse_vortex_ssprk3,
-                                                                                      nad_bounds):
+def test_ssprk43_keeps_the_coarse_vortex_at_top_order_with_bounds_over_the_step_start(tmp_path, taylor_green,
+                                                                                      coarse_vortex_ssprk3, nad_bounds):
     """ssprk43's third stage is 2/3 y0 + 1/3 (y2 + dt/2 L(y2)): a blend of the step's start and a state a step
     and a half ahead. A decaying extremum leaves the bounds of y2's neighbourhood there, so the paper's NAD
     (bounds from the stage's input alone) flags the coarse vortex: at dx = 1/25, CFL 0.8, 13% of the particles
@@ -302,8 +302,14 @@ def test_ssprk43_keeps_the_coarse_vortex_at_top_order_with_bounds_over_the_step_
     measured -7.5291% for ssprk43 at 0.8 and for ssprk3 at 0.4 with either bounds, -7.5870% for ssprk3 with
     the paper's (which flags 1e-4 of the particle-steps). 1e-3 of the energy is that gap with room; the space
     error it sits on is 7.5%."""
-    _, report = run_case(tmp_path, TG, "particles.spacing=0.04", "output.every=0.25", 'time.integrator="ssprk43"',
-                         "time.cfl=0.8", f'mood.nad_bounds="{nad_bounds}"')
+    if nad_bounds == "stage_and_step":
+        # the CI case as shipped, so the taylor_green fixture's coarse rung is this run
+        case = load_case(TG)
+        assert (case.time.integrator, case.time.cfl, case.mood.nad_bounds) == ("ssprk43", 0.8, "stage_and_step")
+        report = taylor_green[0.04]
+    else:
+        _, report = run_case(tmp_path, TG, "particles.spacing=0.04", "output.every=0.25",
+                             'time.integrator="ssprk43"', "time.cfl=0.8", f'mood.nad_bounds="{nad_bounds}"')
     energy = report["errors"]["kinetic_energy"]["final"]
     if nad_bounds == "stage":
         assert report["mood"]["mean_fallback_fraction"] > 0.05, report["mood"]

@@ -251,6 +251,7 @@ class Integrator:
                                 np.zeros((0, nprim, hess_terms)))
         self._correction, self._corrected_for = None, None
         self._wall_hessian = None  # last stage's velocity Hessian: the bent wall ghosts (physics.bent_walls)
+        self._step_start_bounds = None  # (geometry, lower, upper) of the step's first stage (mood.nad_bounds)
         self._dVU = np.zeros((n, nvar))
         self._dV = np.zeros(n)
         self._dx = np.zeros((n, physics.dim))
@@ -404,11 +405,18 @@ class Integrator:
             with timer("mood_detect"):
                 bounds = plane_tait.local_bounds if self.plane_tait else local_bounds
                 lower, upper = bounds(geo.start, geo.index, U_read)
-                if mood.nad_bounds_include_step_start and a0 > 0.0:
-                    # the stage blends y0 back in: its admissible range spans both states' neighbourhoods
-                    lower0, upper0 = bounds(geo.start, geo.index, self._extended_conservative(y0, ghosts, bend))
-                    np.minimum(lower, lower0, out=lower)
-                    np.maximum(upper, upper0, out=upper)
+                if mood.nad_bounds_include_step_start:
+                    if yk is y0:
+                        # the step's first stage: its bounds are y0's, for the stages that blend y0 back in
+                        self._step_start_bounds = (geo, lower, upper)
+                    elif a0 > 0.0:
+                        # the stage blends y0 back in: its admissible range spans both states' neighbourhoods
+                        start_geo, lower0, upper0 = self._step_start_bounds
+                        if start_geo is not geo:  # Lagrangian: y0 over this stage's neighbours
+                            lower0, upper0 = bounds(geo.start, geo.index,
+                                                    self._extended_conservative(y0, ghosts, bend))
+                        np.minimum(lower, lower0, out=lower)
+                        np.maximum(upper, upper0, out=upper)
                 shift = self._source_shift(prim[:n], a1 * stage_dt, Uk.shape[1])
             check = everyone
             while True:
