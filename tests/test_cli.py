@@ -135,6 +135,33 @@ def test_reproduce_reuse_compares_a_finished_run_again_and_reruns_a_changed_case
     assert h5.stat().st_mtime_ns != made and "| 60 |" in report.read_text()
 
 
+def test_reproduce_keep_refreshes_some_cases_and_carries_the_others_over_unchanged(tmp_path):
+    from sphale_cli.reproduce import earlier_entries, main
+    runs, report = tmp_path / "runs", tmp_path / "validation.md"
+    assert main(["--only", "riemann_r1", "riemann_r2", "--runs", str(runs), "--report", str(report)]) == 0
+    first = earlier_entries(report.read_text())
+    assert list(first) == ["riemann_r1", "riemann_r2"]
+    # riemann_r2 rerun with fewer particles, riemann_r1 carried over: its row and section are the old ones
+    cases = tmp_path / "cases"
+    cases.mkdir()
+    text = Path("cases/riemann_r2.toml").read_text()
+    assert "count = 200" in text
+    (cases / "riemann_r2.toml").write_text(text.replace("count = 200", "count = 100"))
+    assert main(["--only", "riemann_r2", "--keep", "--cases", str(cases), "--runs", str(runs),
+                 "--report", str(report)]) == 0
+    second = report.read_text()
+    again = earlier_entries(second)
+    assert list(again) == ["riemann_r1", "riemann_r2"]  # the paper's order, whichever ran
+    assert again["riemann_r1"] == first["riemann_r1"]
+    assert "| riemann_r2 | completed | 100 |" in again["riemann_r2"][0] and again["riemann_r2"] != first["riemann_r2"]
+    assert "Carried over unchanged from the previous report (not rerun with it): riemann_r1." in second
+    assert "Not in this report" in second and "riemann_r1," not in second.split("Not in this report")[1]
+    # without --keep the report holds what this invocation ran, and says what it lacks
+    assert main(["--only", "riemann_r2", "--reuse", "--cases", str(cases), "--runs", str(runs),
+                 "--report", str(report)]) == 0
+    assert list(earlier_entries(report.read_text())) == ["riemann_r2"]
+
+
 def test_convergence_ladder_reports_orders_costs_and_overlays(tmp_path):
     external = tmp_path / "external.csv"
     external.write_text("label,n,wall_s,error\nfirst-order FV,100,0.01,0.013\nfirst-order FV,200,0.02,0.009\n")
