@@ -14,7 +14,9 @@ if any failed. --also adds cases beyond the paper's list (any case file under --
 example a paper case started from another case's steady state ([initial] kind = "snapshot"):
 its section names the run it started from and adds that run's solve time to its own. --keep
 refreshes part of a report: the cases this invocation does not run keep their table row and
-section from the report it replaces, and the header names them.
+section from the report it replaces, and the header names them. Ctrl-C or SIGTERM stops the
+reproduction at the case under way (its run keeps its final snapshot, the report the cases
+done before it) with the run's exit status, 130 or 143.
 """
 from __future__ import annotations
 
@@ -39,6 +41,15 @@ console = Console()
 
 
 FINISHED = ("completed", "steady")
+
+
+class Stopped(Exception):
+    """Ctrl-C or SIGTERM stopped a case's run: the reproduction stops there (a batch stop must not go on to the next
+    case), and the stopped run, which has its final snapshot, is not reported as a result."""
+
+    def __init__(self, name: str, message: str, exit_code: int):
+        super().__init__(f"{name}: {message}")
+        self.exit_code = exit_code
 
 
 def _finished_run_of(case, run_dir: Path):
@@ -101,6 +112,8 @@ def run_case(name: str, cases_dir: Path, runs_dir: Path, reuse: bool = False) ->
         setup = time.perf_counter() - tick
         result = run_simulation(sim, run_dir, case_to_toml(case), overwrite=True, reporter=RichReporter(console),
                                 setup_seconds=setup)
+        if result.status in ("interrupted", "terminated"):
+            raise Stopped(name, result.message, result.exit_code)
         loaded = load_run(result.run_dir)
         status, message = result.status, result.message
     report = compare_run(loaded)
@@ -244,6 +257,11 @@ def main(argv: list[str] | None = None) -> int:
         console.rule(f"[bold]{number}/{len(names)}: {name}")
         try:
             reports[name] = run_case(name, args.cases, args.runs, args.reuse)
+        except Stopped as stop:
+            args.report.write_text(render(reports, failures, figures, args.report, stand_in, kept))
+            console.print(f"[red]stopped[/] at {stop}; the report keeps the cases done before it: {args.report}",
+                          highlight=False)
+            return stop.exit_code
         except Exception as error:  # a failed case is reported, the others still run
             failures[name] = f"{type(error).__name__}: {error}"
             console.print(f"[red]{name} failed:[/] {failures[name]}", highlight=False)

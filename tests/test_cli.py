@@ -162,6 +162,32 @@ def test_reproduce_keep_refreshes_some_cases_and_carries_the_others_over_unchang
     assert list(earlier_entries(report.read_text())) == ["riemann_r2"]
 
 
+def test_reproduce_stops_at_a_sigterm_and_reports_only_the_cases_done_before_it(tmp_path, monkeypatch):
+    import os
+    import signal
+
+    from sphale_cli import progress
+    from sphale_cli.reproduce import earlier_entries, main
+
+    class StoppedDuringTheSecondCase(progress.RichReporter):
+        def progress(self, p):
+            if "riemann_r2" in str(self.run_dir):
+                os.kill(os.getpid(), signal.SIGTERM)  # a batch scheduler's stop, mid-run
+            super().progress(p)
+
+        def start(self, sim, run_dir):
+            self.run_dir = run_dir
+            super().start(sim, run_dir)
+
+    monkeypatch.setattr(progress, "RichReporter", StoppedDuringTheSecondCase)
+    runs, report = tmp_path / "runs", tmp_path / "validation.md"
+    assert main(["--only", "riemann_r1", "riemann_r2", "riemann_r1_eulerian", "--runs", str(runs),
+                 "--report", str(report)]) == 143
+    assert list(earlier_entries(report.read_text())) == ["riemann_r1"]  # not the stopped one, nor the one after
+    assert json.loads((runs / "riemann_r2" / "summary.json").read_text())["status"] == "terminated"
+    assert not (runs / "riemann_r1_eulerian").exists()
+
+
 def test_convergence_ladder_reports_orders_costs_and_overlays(tmp_path):
     external = tmp_path / "external.csv"
     external.write_text("label,n,wall_s,error\nfirst-order FV,100,0.01,0.013\nfirst-order FV,200,0.02,0.009\n")
