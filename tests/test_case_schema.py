@@ -38,6 +38,28 @@ def test_shipped_case_loads(path):
 
 
 @pytest.mark.parametrize("path", CASES, ids=_case_id)
+def test_a_shipped_case_with_a_larger_ssp_step_takes_it_at_its_viscous_limit_too(path):
+    """An integrator with SSP coefficient C > 1 pays C times ssprk3's evaluations for C times its step; where the
+    viscous limit sets the step, a viscous_cfl left at ssprk3's default would pay without the step (as
+    taylor_green_re10 did). Either the viscous limit is scaled by C or it does not bind (at rest, lowest speed c0)."""
+    from sphale_cli.case.schema import SSP_COEFFICIENTS, Time
+
+    case = load_case(path)
+    ssp = SSP_COEFFICIENTS[case.time.integrator]
+    if ssp == 1.0 or case.fluid.viscosity == 0.0 or case.particles.layout != "cartesian":
+        return
+    particles = case.particles
+    dx = particles.spacing or min((hi - lo) / n for (lo, hi), n in zip(particles.bounds, particles.count))
+    h = case.scheme.beta * dx
+    acoustic = case.time.cfl * h / case.eos.c0
+    viscous = case.time.viscous_cfl * h * h * case.eos.rho0 / case.fluid.viscosity
+    ssprk3_margin = Time.model_fields["viscous_cfl"].default
+    assert viscous > acoustic or case.time.viscous_cfl >= ssp * ssprk3_margin, (
+        f"viscous limit {viscous:.3g} binds below the acoustic {acoustic:.3g} at viscous_cfl "
+        f"{case.time.viscous_cfl} (ssprk3's margin x {ssp:g} = {ssp * ssprk3_margin:g})")
+
+
+@pytest.mark.parametrize("path", CASES, ids=_case_id)
 def test_resolved_case_round_trips(path):
     case = load_case(path)
     text = case_to_toml(case)
