@@ -96,7 +96,7 @@ def run_case(name: str, cases_dir: Path, runs_dir: Path, reuse: bool = False) ->
     from .assemble import assemble
     from .case import case_to_toml, load_case
     from .compare import compare_run, load_run
-    from .driver import run_simulation
+    from .driver import EXIT_INTERRUPTED, EXIT_TERMINATED, run_simulation
     from .plots import plot_comparison
     from .progress import RichReporter
 
@@ -112,7 +112,7 @@ def run_case(name: str, cases_dir: Path, runs_dir: Path, reuse: bool = False) ->
         setup = time.perf_counter() - tick
         result = run_simulation(sim, run_dir, case_to_toml(case), overwrite=True, reporter=RichReporter(console),
                                 setup_seconds=setup)
-        if result.status in ("interrupted", "terminated"):
+        if result.exit_code in (EXIT_INTERRUPTED, EXIT_TERMINATED):
             raise Stopped(name, result.message, result.exit_code)
         loaded = load_run(result.run_dir)
         status, message = result.status, result.message
@@ -154,6 +154,7 @@ def _slip_rows(report: dict) -> list[str]:
 
 
 TABLE_HEADER = "| case | status | particles | steps | solve s | particle-steps/s |"
+TABLE_RULE = "|---|---|---|---|---|---|"
 
 
 def earlier_entries(text: str) -> dict[str, tuple[str, str]]:
@@ -161,7 +162,7 @@ def earlier_entries(text: str) -> dict[str, tuple[str, str]]:
     rows = {}
     lines = text.splitlines()
     if TABLE_HEADER in lines:
-        for line in lines[lines.index(TABLE_HEADER) + 2:]:
+        for line in lines[lines.index(TABLE_HEADER) + 2:]:  # past the header and TABLE_RULE
             if not line.startswith("| "):
                 break
             rows[line.split("|")[1].strip()] = line
@@ -185,7 +186,7 @@ def render(reports: dict[str, dict], failures: dict[str, str], figures: Path, re
         lines += [f"Carried over unchanged from the previous report (not rerun with it): {', '.join(kept)}.", ""]
     ordered = [name for name in PAPER_CASES if name in reports or name in kept]
     ordered += [name for name in list(reports) + list(kept) if name not in ordered]
-    lines += [TABLE_HEADER, "|---|---|---|---|---|---|"]
+    lines += [TABLE_HEADER, TABLE_RULE]
     for name in ordered:
         if name in kept:
             lines.append(kept[name][0])
@@ -254,12 +255,16 @@ def main(argv: list[str] | None = None) -> int:
     kept = earlier_entries(args.report.read_text()) if args.keep and args.report.is_file() else {}
     figures = args.report.parent / "validation"
     figures.mkdir(parents=True, exist_ok=True)
+
+    def write_report() -> None:
+        args.report.write_text(render(reports, failures, figures, args.report, stand_in, kept))
+
     for number, name in enumerate(names, 1):
         console.rule(f"[bold]{number}/{len(names)}: {name}")
         try:
             reports[name] = run_case(name, args.cases, args.runs, args.reuse)
         except Stopped as stop:
-            args.report.write_text(render(reports, failures, figures, args.report, stand_in, kept))
+            write_report()
             console.print(f"[red]stopped[/] at {stop}; the report keeps the cases done before it: {args.report}",
                           highlight=False)
             return stop.exit_code
@@ -267,7 +272,7 @@ def main(argv: list[str] | None = None) -> int:
             failures[name] = f"{type(error).__name__}: {error}"
             console.print(f"[red]{name} failed:[/] {failures[name]}", highlight=False)
         # after every case, so that an interrupted reproduction keeps what it has done
-        args.report.write_text(render(reports, failures, figures, args.report, stand_in, kept))
+        write_report()
     console.print(f"report: {args.report}", highlight=False)
     return 1 if failures else 0
 

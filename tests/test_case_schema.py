@@ -49,7 +49,7 @@ def test_a_shipped_case_with_a_larger_ssp_step_takes_it_at_its_viscous_limit_too
     if ssp == 1.0 or case.fluid.viscosity == 0.0 or case.particles.layout != "cartesian":
         return
     particles = case.particles
-    dx = particles.spacing or min((hi - lo) / n for (lo, hi), n in zip(particles.bounds, particles.count))
+    dx = min((hi - lo) / n for (lo, hi), n in zip(particles.bounds, particles.counts()))
     h = case.scheme.beta * dx
     acoustic = case.time.cfl * h / case.eos.c0
     viscous = case.time.viscous_cfl * h * h * case.eos.rho0 / case.fluid.viscosity
