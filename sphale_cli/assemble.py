@@ -203,6 +203,8 @@ def assemble(case: Case) -> Simulation:
                 nad_bounds_include_step_start=case.mood.nad_bounds == "stage_and_step")
     domain = build_domain(case, V)
     state = ParticleState(x=x, V=V, VU=U * V[:, None])
-    integrator = Integrator(physics, mood, domain, state, build_walls(case), INTEGRATORS[case.time.integrator])
+    smoothing = case.time.residual_smoothing
+    integrator = Integrator(physics, mood, domain, state, build_walls(case), INTEGRATORS[case.time.integrator],
+                            residual_smoothing=smoothing.coefficient, smoothing_sweeps=smoothing.sweeps)
     integrator.restore(carried)
     return Simulation(case, physics, mood, domain, integrator, state, start_time, start_note)

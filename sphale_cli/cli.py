@@ -75,6 +75,14 @@ def _describe(case, n_particles: int) -> Table:
         absent = "" if begins is not None else "; no such run file or snapshot yet"
         table.add_row("initial", f"snapshot {init.index} of {run_file(init.run)} ({init.mode}: {how}{absent})")
     table.add_row("time", f"{start} -> {case.time.end:g} s, CFL {case.time.cfl}, {case.time.integrator}")
+    steady = case.time
+    if steady.steady_tolerance:
+        ways = [f"RRE rank {steady.steady_acceleration.rank}"] if steady.steady_acceleration.kind == "rre" else []
+        if steady.residual_smoothing.coefficient > 0.0:
+            ways.append(f"residual smoothing eps {steady.residual_smoothing.coefficient:g} "
+                        f"({steady.residual_smoothing.sweeps} sweeps)")
+        table.add_row("steady", f"stop below {steady.steady_tolerance:g} /s"
+                                + (f"; pseudo-time: {', '.join(ways)}" if ways else ""))
     every = f"every {case.output.every:g} s" if case.output.every else "start and end"
     table.add_row("output", f"{case.output_directory()} ({', '.join(case.output.formats)}), {every}")
     table.add_row("reference", case.reference.kind)

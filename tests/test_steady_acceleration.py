@@ -7,9 +7,7 @@ import numpy as np
 import pytest
 
 from sphale_cli.assemble import assemble
-from sphale_cli.case import CaseError, case_to_toml, load_case
-from sphale_cli.compare import load_run
-from sphale_cli.driver import run_simulation
+from sphale_cli.case import CaseError, load_case
 from sphale_cli.steady import SteadyExtrapolator, reduced_rank_extrapolation
 
 
@@ -77,22 +75,14 @@ def test_acceleration_without_a_steady_tolerance_is_an_error_naming_both_fields(
         load_case("cases/ci/taylor_green_re100_dx50.toml", ['time.steady_acceleration = { kind = "rre" }'])
 
 
-def run_couette(tmp_path, name, *overrides):
-    case = load_case("cases/ci/couette_re10.toml", ["time.end=40.0", "output.every=40.0", 'output.formats=["hdf5"]',
-                                                     *overrides])
-    result = run_simulation(assemble(case), tmp_path / name, case_to_toml(case))
-    assert result.status == "steady", result.message
-    fields = load_run(result.run_dir).fields
-    return result, fields
-
-
-def test_couette_reaches_its_linear_steady_profile_in_fewer_than_half_the_steps(tmp_path):
+def test_couette_reaches_its_linear_steady_profile_in_fewer_than_half_the_steps(tmp_path, plain_couette,
+                                                                              couette_steady):
     """Couette Re 10 (nu = 0.1, L = 1): the start-up's modes decay at n^2 nu pi^2 / L^2 >= 0.987 /s. A state
     whose velocity changes at the tolerance's rate r (1e-6 /s, relative) is about r / 0.987 of the plate speed
     from the steady profile u = y, whichever way it got there. Measured: plain 4,123 steps (t = 15.0 s),
     L-inf 2.3e-7; rank 2 from t = 2 s on window averages: one jump, 1,923 steps."""
-    plain, plain_fields = run_couette(tmp_path, "plain")
-    fast, fields = run_couette(tmp_path, "rre", 'time.steady_acceleration = { kind = "rre", rank = 2, start = 2.0 }')
+    plain, plain_fields = plain_couette
+    fast, fields = couette_steady(tmp_path, "rre", 'time.steady_acceleration = { kind = "rre", rank = 2, start = 2.0 }')
     bound = 1e-6 / 0.987
     for f in (plain_fields, fields):
         assert np.abs(f["velocity"][:, 0] - f["position"][:, 1]).max() < bound

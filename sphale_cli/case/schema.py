@@ -384,6 +384,19 @@ class SteadyAcceleration(Section):
                                  "steps either way).")
 
 
+class ResidualSmoothing(Section):
+    """Implicit residual smoothing for a steady state's pseudo-time (docs/schemes.md)."""
+    coefficient: float = Field(
+        0.0, ge=0.0, le=50.0,
+        description="eps of (1 + eps) Rs_i - eps sum_j a_ij Rs_j = R_i, a_ij a top-hat average over the fluid "
+                    "neighbours: the rates' grid-scale modes are damped about 1 + eps times, the smooth ones "
+                    "barely, so the step may grow where only the steady state is judged. 0: off (the rates as "
+                    "they are). Needs time.steady_tolerance, the Eulerian frame and mood.enabled = false; cfl "
+                    "may then reach (1 + eps) times the integrator's SSP coefficient.")
+    sweeps: int = Field(2, ge=1, le=20, description="Jacobi sweeps of that system per rate evaluation, each one "
+                                                    "neighbour sum per conservative variable.")
+
+
 class Time(Section):
     end: PositiveFloat = Field(description="Final simulation time [s].")
     integrator: Literal["ssprk3", "ssprk43"] = Field(
@@ -402,23 +415,33 @@ class Time(Section):
         1.0, description="T [s] of steady_tolerance: long against acoustic periods (L/c), which a weakly "
                          "compressible flow keeps ringing with, short against the flow's own time scale.")
     steady_acceleration: SteadyAcceleration = SteadyAcceleration()
+    residual_smoothing: ResidualSmoothing = ResidualSmoothing()
 
     @model_validator(mode="after")
     def _acceleration_needs_a_tolerance(self):
         if self.steady_acceleration.kind != "none" and self.steady_tolerance is None:
             raise ValueError(f"time.steady_acceleration.kind = {self.steady_acceleration.kind!r} needs "
                              "time.steady_tolerance: it accelerates the approach to a steady state")
+        if self.residual_smoothing.coefficient > 0.0 and self.steady_tolerance is None:
+            raise ValueError(f"time.residual_smoothing.coefficient = {self.residual_smoothing.coefficient:g} needs "
+                             "time.steady_tolerance: the smoothed rates keep the steady state but not the "
+                             "transient")
         return self
 
-    @field_validator("cfl", "viscous_cfl")
-    @classmethod
-    def _within_the_ssp_coefficient(cls, value: float, info) -> float:
-        integrator = info.data.get("integrator", "ssprk3")
-        limit = SSP_COEFFICIENTS[integrator]
-        if not (math.isfinite(value) and 0.0 < value <= limit):
-            raise ValueError(f"{info.field_name} = {value} is not allowed: with integrator = {integrator!r} it must "
-                             f"lie in (0, {limit:g}] (the integrator's SSP coefficient)")
-        return value
+    @model_validator(mode="after")
+    def _within_the_ssp_coefficient(self):
+        ssp = SSP_COEFFICIENTS[self.integrator]
+        smoothing = self.residual_smoothing.coefficient
+        for name, limit in (("cfl", ssp * (1.0 + smoothing)), ("viscous_cfl", ssp)):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 < value <= limit):
+                reason = "the integrator's SSP coefficient"
+                if name == "cfl" and smoothing > 0.0:
+                    reason = (f"(1 + time.residual_smoothing.coefficient) = {1.0 + smoothing:g} times the "
+                              f"integrator's SSP coefficient {ssp:g}")
+                raise ValueError(f"time.{name} = {value} is not allowed: with integrator = {self.integrator!r} it "
+                                 f"must lie in (0, {limit:g}] ({reason})")
+        return self
 
 
 # --- [output] -------------------------------------------------------------------------
@@ -498,6 +521,13 @@ class Case(Section):
         if self.fluid.body_force is not None and len(self.fluid.body_force) != dim:
             raise ValueError(f"fluid.body_force = {self.fluid.body_force} must have {dim} components")
         self._check_boundaries(dim)
+        smoothing = self.time.residual_smoothing.coefficient
+        if smoothing > 0.0 and self.frame.kind != "eulerian":
+            raise ValueError(f"time.residual_smoothing.coefficient = {smoothing:g} needs frame.kind = 'eulerian' "
+                             f"(not {self.frame.kind!r}): it averages over neighbourhoods built once")
+        if smoothing > 0.0 and self.mood.enabled:
+            raise ValueError(f"time.residual_smoothing.coefficient = {smoothing:g} needs mood.enabled = false: "
+                             "MOOD re-evaluates flagged particles alone, and the smoothed rates couple them all")
         if isinstance(self.initial, RiemannInitial):
             self._check_riemann(self.initial, dim)
         elif isinstance(self.initial, BlastInitial):

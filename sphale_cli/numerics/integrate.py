@@ -22,6 +22,7 @@ from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, keep_unsmooth
 from .neighbours import find_neighbours
 from .pairs import pair_kernels, reverse_entries, scaled_kernels
 from .rates import compute_rates, pair_fluxes
+from .smoothing import smooth_rates, smoothing_neighbours
 from .state import primitives
 from .viscous import CORRECTED, HESSIAN, PAPER, add_rows, gradient_correction, hessian_viscous_rates, viscous_rates
 
@@ -220,7 +221,8 @@ class Integrator:
     its geometry once."""
 
     def __init__(self, physics: Physics, mood: Mood, domain: Domain, state: ParticleState,
-                 walls: tuple[Wall, ...] = (), stages: tuple[tuple[float, float, float], ...] = SSPRK3):
+                 walls: tuple[Wall, ...] = (), stages: tuple[tuple[float, float, float], ...] = SSPRK3,
+                 residual_smoothing: float = 0.0, smoothing_sweeps: int = 2):
         self.physics = physics
         self.stages = stages
         self.walls = tuple(walls)
@@ -266,6 +268,15 @@ class Integrator:
             self._rate_weights = plane_tait.rate_weights(fixed.start, fixed.index, fixed.disp, fixed.dist, fixed.gradw,
                                                          V_all)
         self._unsolved = (np.zeros((0, nvar)), np.zeros(0, dtype=np.int64))
+        # implicit residual smoothing (smoothing.py): a steady state's pseudo-time only, on a fixed geometry
+        self.residual_smoothing, self.smoothing_sweeps = float(residual_smoothing), int(smoothing_sweeps)
+        self._smoothing_neighbours = self._smoothing_work = None
+        if self.residual_smoothing > 0.0:
+            if fixed is None:
+                raise ValueError("residual smoothing needs the Eulerian frame's fixed neighbourhoods")
+            self._smoothing_neighbours = smoothing_neighbours(fixed.start, fixed.index, fixed.kern, fixed.self_kern,
+                                                              state.V)
+            self._smoothing_work = np.empty((3, n, nvar))
 
     def geometry(self, state: ParticleState) -> Geometry:
         if self.fixed_geometry is not None:
@@ -273,13 +284,15 @@ class Integrator:
         return build_geometry(state.x, state.V, self.physics, self.domain, self.timer, self.walls)
 
     def geometry_bytes(self, state: ParticleState) -> int:
-        """Bytes held by neighbour lists, kernel values, MLS operators, the pair-flux buffer and the fast path's
-        rate weights (built now if Lagrangian)."""
+        """Bytes held by neighbour lists, kernel values, MLS operators, the pair-flux buffer, the fast path's
+        rate weights and the residual smoothing's lists (built now if Lagrangian)."""
         geo = self.geometry(state)
         arrays = [getattr(geo, f) for f in ("start", "index", "disp", "dist", "kern", "gradw", "self_kern", "grad_w",
                                             "hess_w", "mls_ok", "h", "viscous_hess_w", "mate")
                   if getattr(geo, f) is not None]
         weights = 0 if self._rate_weights is None else sum(a.nbytes for a in self._rate_weights)
+        if self._smoothing_neighbours is not None:
+            weights += sum(a.nbytes for a in self._smoothing_neighbours) + self._smoothing_work.nbytes
         return int(sum(a.nbytes for a in arrays)) + self._pair_flux.nbytes + weights
 
     def ghost_state(self, state: ParticleState) -> dict[str, np.ndarray] | None:
@@ -395,6 +408,9 @@ class Integrator:
                                   pairs)
                 if self.viscous:
                     add_rows(active, self._dVU, self._dVU_viscous)
+                if self.residual_smoothing > 0.0 and active is everyone:
+                    smooth_rates(self._smoothing_neighbours, yk.V, self.residual_smoothing, self.smoothing_sweeps,
+                                 self._dVU, self._smoothing_work)
                 _combine(active, a0, a1, stage_dt, self.physics.lagrangian, y0.x, y0.V, y0.VU, yk.x, yk.V, yk.VU,
                          self._dx, self._dV, self._dVU, out.x, out.V, out.VU)
 
