@@ -1,7 +1,8 @@
-"""Steps and solve time to a steady state with plain time stepping and with reduced-rank extrapolation.
+"""Steps and solve time to a steady state with plain time stepping, with reduced-rank extrapolation, and with
+both extrapolation and residual smoothing.
 
     python benchmarks/bench_steady_acceleration.py [--only couette|cavity_re100|cavity_re1000_30]
-        [--rre KEY=VALUE ...]
+        [--rre KEY=VALUE ...] [--smoothing EPS] [--smoothing-cfl FACTOR]
 
 Each scene runs twice from the same start, `[time.steady_acceleration] kind = "none"` and `"rre"`, to its own
 steady-state stop. A third run, the reference, goes on from the plain run's end to a tolerance 1000 times
@@ -10,7 +11,9 @@ is off it by about the tolerance over the slowest decay rate, and two runs that 
 mode can agree with each other far better than either agrees with it. The table gives steps, simulated time,
 solve seconds, the number of jumps, and each stop's distance from the reference (max and RMS of the velocity
 difference, in units of the largest speed). `--rre rank=8 --rre stop_factor=1.0` overrides the scene's
-settings. Step counts do not depend on the machine; solve seconds do.
+settings. The third mode, rre+smooth, adds `[time.residual_smoothing] coefficient = EPS` (2 by default) with
+MOOD off and the step FACTOR (2 by default) times the scene's CFL. Step counts do not depend on the machine;
+solve seconds do.
 """
 from __future__ import annotations
 
@@ -48,9 +51,13 @@ def main() -> None:
     parser.add_argument("--only", choices=sorted(SCENES), nargs="+", default=sorted(SCENES))
     parser.add_argument("--rre", action="append", default=[], metavar="KEY=VALUE",
                         help="an RRE setting (TOML value) for every scene, e.g. rank=8")
+    parser.add_argument("--smoothing", type=float, default=2.0, metavar="EPS",
+                        help="time.residual_smoothing.coefficient of the rre+smooth runs (0: leave them out)")
+    parser.add_argument("--smoothing-cfl", type=float, default=2.0, metavar="FACTOR",
+                        help="their CFL over the scene's")
     args = parser.parse_args()
     extra = dict(item.split("=", 1) for item in args.rre)
-    header = (f"{'scene':18} {'mode':9} {'steps':>7} {'t_end':>8} {'solve s':>8} {'jumps':>5} "
+    header = (f"{'scene':18} {'mode':10} {'steps':>7} {'t_end':>8} {'solve s':>8} {'jumps':>5} "
               f"{'max |du|':>9} {'rms |du|':>9}")
     print(f"|du|: velocity distance from the reference, a run on from the plain stop to {REFERENCE_TIGHTENING:g} x "
           "the tolerance")
@@ -64,18 +71,25 @@ def main() -> None:
             plain_dir = Path(tmp) / f"{name}_plain"
             plain, u_plain = run(case_file, overrides + [acceleration({"kind": '"none"'})], plain_dir)
             fast, u_fast = run(case_file, overrides + [rre], Path(tmp) / f"{name}_rre")
+            runs = [("plain", plain, u_plain), ("rre", fast, u_fast)]
+            if args.smoothing > 0.0:
+                cfl = load_case(case_file, overrides).time.cfl * args.smoothing_cfl
+                smoothed, u_smoothed = run(case_file, overrides + [
+                    rre, "mood.enabled = false", f"time.residual_smoothing.coefficient = {args.smoothing!r}",
+                    f"time.cfl = {cfl!r}"], Path(tmp) / f"{name}_smoothed")
+                runs.append(("rre+smooth", smoothed, u_smoothed))
             reference, u_reference = run(case_file, overrides + [
                 rre, f"time.steady_tolerance = {tolerance * REFERENCE_TIGHTENING!r}", "time.end = 1e6",
                 f'initial = {{ kind = "snapshot", run = "{plain_dir.as_posix()}", mode = "resume" }}'],
                 Path(tmp) / f"{name}_reference")
             scale = float(np.abs(u_reference).max())
-            for mode, s, u in (("plain", plain, u_plain), ("rre", fast, u_fast), ("reference", reference, None)):
+            for mode, s, u in runs + [("reference", reference, None)]:
                 jumps = s["steady_acceleration"]["extrapolations"] if s["steady_acceleration"] else 0
                 apart = ""
                 if u is not None:
                     difference = np.abs(u - u_reference) / scale
                     apart = f" {difference.max():>9.2e} {np.sqrt(np.mean(difference ** 2)):>9.2e}"
-                print(f"{name:18} {mode:9} {s['steps']:>7} {s['final_time']:>8.2f} "
+                print(f"{name:18} {mode:10} {s['steps']:>7} {s['final_time']:>8.2f} "
                       f"{s['wall_seconds']['solve']:>8.1f} {jumps:>5}{apart}", flush=True)
 
 
