@@ -67,13 +67,14 @@ def main() -> None:
         for name in args.only:
             case_file, overrides, options = SCENES[name]
             rre = acceleration({"kind": '"rre"', **options, **extra})
-            tolerance = load_case(case_file, overrides).time.steady_tolerance
+            scene_time = load_case(case_file, overrides).time
+            tolerance = scene_time.steady_tolerance
             plain_dir = Path(tmp) / f"{name}_plain"
             plain, u_plain = run(case_file, overrides + [acceleration({"kind": '"none"'})], plain_dir)
             fast, u_fast = run(case_file, overrides + [rre], Path(tmp) / f"{name}_rre")
             runs = [("plain", plain, u_plain), ("rre", fast, u_fast)]
             if args.smoothing > 0.0:
-                cfl = load_case(case_file, overrides).time.cfl * args.smoothing_cfl
+                cfl = scene_time.cfl * args.smoothing_cfl
                 smoothed, u_smoothed = run(case_file, overrides + [
                     rre, "mood.enabled = false", f"time.residual_smoothing.coefficient = {args.smoothing!r}",
                     f"time.cfl = {cfl!r}"], Path(tmp) / f"{name}_smoothed")

@@ -75,13 +75,13 @@ def _describe(case, n_particles: int) -> Table:
         absent = "" if begins is not None else "; no such run file or snapshot yet"
         table.add_row("initial", f"snapshot {init.index} of {run_file(init.run)} ({init.mode}: {how}{absent})")
     table.add_row("time", f"{start} -> {case.time.end:g} s, CFL {case.time.cfl}, {case.time.integrator}")
-    steady = case.time
-    if steady.steady_tolerance:
-        ways = [f"RRE rank {steady.steady_acceleration.rank}"] if steady.steady_acceleration.kind == "rre" else []
-        if steady.residual_smoothing.coefficient > 0.0:
-            ways.append(f"residual smoothing eps {steady.residual_smoothing.coefficient:g} "
-                        f"({steady.residual_smoothing.sweeps} sweeps)")
-        table.add_row("steady", f"stop below {steady.steady_tolerance:g} /s"
+    stepping = case.time
+    if stepping.steady_tolerance:
+        ways = [f"RRE rank {stepping.steady_acceleration.rank}"] if stepping.steady_acceleration.kind == "rre" else []
+        smoothing = stepping.residual_smoothing
+        if smoothing.coefficient > 0.0:
+            ways.append(f"residual smoothing eps {smoothing.coefficient:g} ({smoothing.sweeps} sweeps)")
+        table.add_row("steady", f"stop below {stepping.steady_tolerance:g} /s"
                                 + (f"; pseudo-time: {', '.join(ways)}" if ways else ""))
     every = f"every {case.output.every:g} s" if case.output.every else "start and end"
     table.add_row("output", f"{case.output_directory()} ({', '.join(case.output.formats)}), {every}")

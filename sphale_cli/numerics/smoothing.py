@@ -32,23 +32,22 @@ def smoothing_neighbours(start, index, kern, self_kern, V):
     kernel's support less its round-off edge (W > 1e-9 W(0): whether a neighbour at the edge, where W vanishes,
     is listed depends on round-off). Ghost entries are left out, so a sweep reads fluid rows only."""
     n = start.size - 1
+    listed = index[:start[n]] < n
+    for i in range(n):
+        for k in range(start[i], start[i + 1]):
+            listed[k] = listed[k] and kern[k] > EDGE * self_kern[i]
     row = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
-        count = 0
-        for k in range(start[i], start[i + 1]):
-            if index[k] < n and kern[k] > EDGE * self_kern[i]:
-                count += 1
-        row[i + 1] = row[i] + count
+        row[i + 1] = row[i] + np.count_nonzero(listed[start[i]:start[i + 1]])
     fluid = np.empty(row[n], dtype=np.int32)
     ratio = np.zeros(n)
     for i in range(n):
         m = row[i]
         total = 0.0
         for k in range(start[i], start[i + 1]):
-            j = index[k]
-            if j < n and kern[k] > EDGE * self_kern[i]:
-                fluid[m] = j
-                total += V[j]
+            if listed[k]:
+                fluid[m] = index[k]
+                total += V[index[k]]
                 m += 1
         if total > 0.0:
             ratio[i] = V[i] / total
@@ -102,14 +101,13 @@ def _restore_totals(V, raw, smoothed):
 
 
 def smooth_rates(neighbours, V, eps: float, sweeps: int, dVU: np.ndarray, work: np.ndarray) -> None:
-    """Replace the extensive rates dVU (fluid rows) by the smoothed ones, in place; neighbours is
+    """Replace the extensive rates dVU (one row per fluid particle) by the smoothed ones, in place; neighbours is
     smoothing_neighbours' result; work is a scratch array of three dVU-shaped slabs."""
-    n = V.size
-    raw, current, spare = work[0], work[1], work[2]
-    raw[:] = dVU[:n]
-    current[:] = raw
+    raw, spare, other = work[0], work[1], work[2]
+    raw[:] = dVU
+    current = raw  # the first sweep starts from Rs = R
     for _ in range(sweeps):
         _sweep(*neighbours, eps, raw, current, spare)
-        current, spare = spare, current
+        current, spare = spare, (other if current is raw else current)
     _restore_totals(V, raw, current)
-    dVU[:n] = current
+    dVU[:] = current
