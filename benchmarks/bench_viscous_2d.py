@@ -23,8 +23,10 @@ from sphale_cli.assemble import assemble
 from sphale_cli.case import load_case
 
 PHASES = ("mls_derivatives", "viscous", "fluxes", "mood_detect", "mood_recompute")
-# the figures are per full three-stage step (the measure), whatever integrator a case ships with
-THREE_STAGE = ['time.integrator="ssprk3"', "time.cfl=0.4", 'mood.nad_bounds="stage"']
+# the figures are per full three-stage step (the measure), whatever integrator a case ships with, and
+# without the residual smoothing of the steady cavities (a pseudo-time device, refused with MOOD on)
+THREE_STAGE = ['time.integrator="ssprk3"', "time.cfl=0.4", 'mood.nad_bounds="stage"',
+               "time.residual_smoothing.coefficient=0.0"]
 PAPER_SCHEME = ['scheme.flux="rusanov"', 'scheme.viscous_operator="paper"', "scheme.mls_support=4.0"]
 RUNS = [
     ("taylor_green Re100 dx=1/50", "cases/taylor_green_re100.toml", ["particles.spacing=0.02"]),
