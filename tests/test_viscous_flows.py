@@ -9,7 +9,7 @@ from sphale_cli.assemble import assemble
 from sphale_cli.case import case_to_toml, load_case
 from sphale_cli.compare import compare_run, load_run
 from sphale_cli.driver import run_simulation
-from sphale_cli.numerics.ghosts import Wall, extend_fields, extend_slopes, make_ghosts
+from sphale_cli.numerics.ghosts import Wall, extend_fields, extend_slopes, make_ghosts, wall_bend
 from sphale_cli.numerics.integrate import build_geometry
 from sphale_cli.numerics.mls import apply_operators
 
@@ -131,6 +131,20 @@ def test_cavity_reaches_a_steady_state_that_matches_ghia(tmp_path):
     assert errors["v_centreline"]["rms"] < 2.25 * 6.9e-3, errors
 
 
+def test_cavity_with_the_wall_curvature_ghosts_reaches_its_steady_state_with_its_mass(tmp_path):
+    """The ghosts of the Re 400 and Re 1000 cases (the curvature at the wall, from the first two rows) on the
+    test-sized cavity: it stops on its steady-state test with finite fields and the mass it started with, a closed
+    box's. Their accuracy is not judged here: at 20 x 20 the wall layers are two particles thick and the
+    extrapolation is worse than the source's own curvature (docs/schemes.md); the continuation itself is checked
+    on a cubic profile above, and the 100 x 100 cavities by make reproduce."""
+    result, report = run_case(tmp_path, "cases/ci/cavity_re100.toml", "particles.count=[20, 20]", "output.every=60.0",
+                              "scheme.wall_extrapolation='wall_curvature'")
+    assert result.status == "steady", result.message
+    fields = load_run(result.run_dir).fields
+    assert all(np.all(np.isfinite(v)) for v in fields.values())
+    assert abs(float(fields["density"] @ fields["volume"]) - 1.0) < 1e-12
+
+
 def test_antisymmetric_ghosts_carry_a_linear_shear_through_the_wall():
     """u = a y with the wall at y = 0 at rest: u_G = -u_F is the same linear field beyond the
     wall, so MLS gradients next to the wall are exact and the ghosts' own are a."""
@@ -151,6 +165,42 @@ def test_antisymmetric_ghosts_carry_a_linear_shear_through_the_wall():
     assert np.allclose(grad[near, 1, 1], a, rtol=1e-10), grad[near, 1, 1]
     assert np.allclose(grad_all[len(x):, 1, 1], a, rtol=1e-10)
     assert np.allclose(prim_all[len(x):, 1], a * geo.ghosts.position[:, 1], rtol=1e-12)
+
+
+@pytest.mark.parametrize("jitter", [0.0, 0.2])
+def test_wall_curvature_ghosts_continue_a_cubic_wall_profile_exactly(jitter):
+    """u = y + b y^2 (1 - y) meets both plates of the Couette channel (0 at y = 0, the lid's 1 at y = 1). Its
+    continuation through a wall is u(-d) = 2 u_W - u(d) + d^2 u_yy(wall) + O(d^4), exactly so for a cubic:
+    given the exact Hessian, the wall_curvature ghosts (the wall's curvature, extrapolated linearly from the
+    first two rows) carry the profile itself, while the source's own curvature ("quadratic") is off by
+    |u_yyy| d^3 = 6 b d^3, which is what a boundary layer a few particles thick makes of the order of the wall
+    speed. Jittered by up to 0.2 spacings the particles form no rows, and the two nearest the points 0.5 and
+    1.5 spacings inside the wall still extrapolate a linear curvature exactly."""
+    case = load_case("cases/ci/couette_re10.toml", ["scheme.wall_extrapolation='wall_curvature'"])
+    sim = assemble(case)
+    x, n = sim.initial.x.copy(), sim.initial.V.size
+    spacing = float(np.sqrt(sim.initial.V[0]))
+    x += jitter * spacing * np.random.default_rng(3).uniform(-1.0, 1.0, x.shape)
+    geo = build_geometry(x, sim.initial.V, sim.physics, sim.domain, walls=sim.integrator.walls)
+    plane = geo.ghosts.normal_axis >= 0
+    assert np.all(geo.wall_rows.w_second[plane] != 0.0)  # every plane ghost found its two rows
+    b = 0.8
+
+    def u(y):
+        return y + b * y * y * (1.0 - y)
+
+    hessian = np.zeros((n, 2, 3))
+    hessian[:, 0, 2] = b * (2.0 - 6.0 * x[:, 1])
+    prim = np.column_stack([np.ones(n), u(x[:, 1]), np.zeros(n)])
+    U = prim.copy()
+    ghosts = geo.ghosts
+    exact = u(ghosts.position[:, 1])
+    d = 0.5 * np.abs(ghosts.span[:, 1])
+    for rows, error in ((geo.wall_rows, np.zeros(ghosts.count)), (None, 6.0 * b * d ** 3)):
+        bend = wall_bend(ghosts, hessian, rows)
+        prim_all, *_ = extend_fields(ghosts, prim, U, sim.initial.V, np.zeros(n), np.ones(n), False, bend)
+        assert np.allclose(np.abs(prim_all[n:, 1] - exact), error, rtol=1e-9, atol=1e-12)
+        assert np.all(prim_all[n:, 2] == 0.0)
 
 
 def test_a_stiffened_gas_ghost_keeps_its_source_s_density_pressure_and_internal_energy():
@@ -242,6 +292,7 @@ def test_box_corners_conserve_mass():
 
 @pytest.mark.parametrize("extrapolation, operator, bound", [
     ("quadratic", "hessian", 1e-9),    # exact: the smooth continuation and the quartic Hessian
+    ("wall_curvature", "hessian", 1e-9),  # the same: the curvature is the same on every row
     ("linear", "hessian", None),       # the kink of eq. 19's mirror: the residual the bend removes
 ])
 def test_the_exact_poiseuille_profile_is_a_discrete_steady_state(extrapolation, operator, bound):

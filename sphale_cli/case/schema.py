@@ -299,11 +299,13 @@ class Scheme(Section):
         "hessian: mu (lap u + grad div u) from a quartic MLS fit's Hessian, exact on quartic velocity fields "
         "and fourth order on a uniform lattice, but a pair exchange no longer (momentum is conserved where "
         "the layout is symmetric).")
-    wall_extrapolation: Literal["linear", "quadratic"] = Field(
+    wall_extrapolation: Literal["linear", "quadratic", "wall_curvature"] = Field(
         "linear", description="Velocity of the wall ghosts. linear: eq. 19, u_G = 2 u_W - u_F (odd about the "
         "wall, a kink in the curvature); quadratic: plus d^2 d_nn u_F (d the fluid particle's wall distance, "
         "the Hessian of the previous Runge-Kutta stage) with the ghost's derivatives continued from its "
-        "fluid particle, so a profile quadratic in the wall distance continues smoothly through the wall. "
+        "fluid particle, so a profile quadratic in the wall distance continues smoothly through the wall; "
+        "wall_curvature: the same with d_nn u at the wall, extrapolated linearly from the first two particle "
+        "rows, so a profile cubic in the wall distance continues exactly (thin boundary layers). "
         "Needs order 3.")
     viscous_damping: FiniteFloat = Field(
         0.25, ge=0.0, description="With viscous_operator = 'hessian' and flux = 'rusanov_low_mach': the momentum "

@@ -225,30 +225,107 @@ def _carried_gradients(source, span, grad, hess, out):
                 out[g, v, 1] = grad[f, v, 1] + (hess[f, v, 1] * dx + hess[f, v, 2] * dy)
 
 
-def wall_bend(ghosts: Ghosts, velocity_hessian: np.ndarray) -> np.ndarray:
-    """(G, D) velocity added to each plane-wall ghost: d^2 d_nn u_F, d its source's wall distance.
+@dataclass(frozen=True)
+class WallRows:
+    """Per ghost, the two fluid particles whose velocity Hessians give the curvature at its wall by linear
+    extrapolation in the wall distance: d_nn u(wall) = w_first H[first] + w_second H[second]."""
+    first: np.ndarray
+    second: np.ndarray
+    w_first: np.ndarray
+    w_second: np.ndarray
+
+
+def wall_rows(ghosts: Ghosts, x: np.ndarray, V: np.ndarray, start: np.ndarray, index: np.ndarray) -> WallRows:
+    """For every plane-wall ghost, the fluid particles nearest the points 0.5 and 1.5 spacings (V^(1/D)) inside
+    the wall above its source's foot point, among the source and its neighbours (the first two rows of a
+    Cartesian layout), with the weights of the line through their Hessians, evaluated at the wall. Corner
+    ghosts, and sources whose two candidates are not apart in wall distance by a quarter spacing, keep their
+    source's own Hessian (first = source, weights 1 and 0)."""
+    count = ghosts.count
+    first, second = np.empty(count, np.int64), np.empty(count, np.int64)
+    w_first, w_second = np.empty(count), np.empty(count)
+    _wall_rows(ghosts.source, ghosts.normal_axis, ghosts.span, x, V, start, index, first, second, w_first, w_second)
+    return WallRows(first, second, w_first, w_second)
+
+
+@nb.njit(cache=True, parallel=True)
+def _wall_rows(source, normal_axis, span, x, V, start, index, first, second, w_first, w_second):
+    n, dim = x.shape
+    for g in nb.prange(source.size):
+        f = source[g]
+        first[g] = f
+        second[g] = f
+        w_first[g] = 1.0
+        w_second[g] = 0.0
+        axis = normal_axis[g]
+        if axis < 0:
+            continue
+        spacing = V[f] ** (1.0 / dim)
+        inward = -1.0 if span[g, axis] > 0.0 else 1.0
+        foot = x[f, axis] + 0.5 * span[g, axis]
+        near_best = np.inf
+        far_best = np.inf
+        near_pick = f
+        far_pick = f
+        for m in range(start[f] - 1, start[f + 1]):
+            j = f if m < start[f] else np.int64(index[m])
+            if j >= n:
+                continue
+            into = inward * (x[j, axis] - foot)
+            lateral = 0.0
+            for a in range(dim):
+                if a != axis:
+                    lateral += (x[j, a] - x[f, a]) ** 2
+            near = lateral + (into - 0.5 * spacing) ** 2
+            far = lateral + (into - 1.5 * spacing) ** 2
+            if near < near_best:
+                near_best, near_pick = near, j
+            if far < far_best:
+                far_best, far_pick = far, j
+        d1 = abs(x[near_pick, axis] - foot)
+        d2 = abs(x[far_pick, axis] - foot)
+        if abs(d2 - d1) < 0.25 * spacing:
+            continue
+        first[g] = near_pick
+        second[g] = far_pick
+        w_first[g] = d2 / (d2 - d1)
+        w_second[g] = -d1 / (d2 - d1)
+
+
+def wall_bend(ghosts: Ghosts, velocity_hessian: np.ndarray, rows: WallRows | None = None) -> np.ndarray:
+    """(G, D) velocity added to each plane-wall ghost: d^2 d_nn u, d its source's wall distance.
 
     The mirror image continues u - u_W oddly through the wall: right for the linear part, a kink
     for the curvature. A profile quadratic in the wall distance then reconstructs differently on
     the two sides of a wall pair (a drag that Rusanov applies at the sound speed: Poiseuille's
     interior ran 5e-3 of the peak speed slow) and the viscous Hessian sees the wrong sign. Bent,
     the quadratic continues smoothly and still equals u_W at the wall. Corner ghosts stay straight.
+
+    d_nn u is the source's own curvature (rows None: wall_extrapolation = "quadratic"), or the wall's,
+    extrapolated from the first two rows (wall_rows: "wall_curvature"). The exact continuation of a profile is
+    u(-d) = 2 u_W - u(d) + d^2 d_nn u(wall) + O(d^4): the source's own curvature leaves d^3 d_nnn u, which in
+    a boundary layer a few particles thick is of the order of the wall velocity at the outer ghosts.
     """
+    if rows is None:  # the source's own: 1 H + 0 H is H, so one kernel serves both
+        rows = WallRows(ghosts.source, ghosts.source, np.ones(ghosts.count), np.zeros(ghosts.count))
     out = np.empty((ghosts.count, ghosts.position.shape[1]))
-    _wall_bend(ghosts.source, ghosts.normal_axis, ghosts.span, velocity_hessian, out)
+    _wall_bend(rows.first, rows.second, rows.w_first, rows.w_second, ghosts.normal_axis, ghosts.span,
+               velocity_hessian, out)
     return out
 
 
 @nb.njit(cache=True, parallel=True)
-def _wall_bend(source, normal_axis, span, velocity_hessian, out):
+def _wall_bend(first, second, w_first, w_second, normal_axis, span, velocity_hessian, out):
     dim = span.shape[1]
-    for g in nb.prange(source.size):
+    for g in nb.prange(first.size):
         axis = max(normal_axis[g], 0)
         half = 0.5 * span[g, axis]
         d2 = half * half if normal_axis[g] >= 0 else 0.0
         component = 0 if dim == 1 else 2 * axis  # xx or yy
         for a in range(dim):
-            out[g, a] = d2 * velocity_hessian[source[g], a, component]
+            curvature = (w_first[g] * velocity_hessian[first[g], a, component]
+                         + w_second[g] * velocity_hessian[second[g], a, component])
+            out[g, a] = d2 * curvature
 
 
 def bent_slopes(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray, n: int, carried: np.ndarray) -> None:

@@ -15,8 +15,8 @@ import numpy as np
 
 from . import plane_tait
 from .eos import STIFFENED, TAIT
-from .ghosts import (Ghosts, Wall, bent_slopes, carried_gradients, extend_fields, fill_ghost_slopes, make_ghosts,
-                     slip_images, wall_bend)
+from .ghosts import (Ghosts, Wall, WallRows, bent_slopes, carried_gradients, extend_fields, fill_ghost_slopes,
+                     make_ghosts, slip_images, wall_bend, wall_rows)
 from .mls import apply_operators, build_operators, hessians_at, n_hessian
 from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, keep_unsmooth, local_bounds, neighbourhood
 from .neighbours import find_neighbours
@@ -49,6 +49,7 @@ class Physics:
     flux_kind: int = 0               # flux.RUSANOV or flux.RUSANOV_LOW_MACH
     mach_floor: float = 0.01
     bent_walls: bool = False         # wall ghosts continue the velocity's curvature (ghosts.wall_bend)
+    wall_curvature: bool = False     # ... the curvature at the wall, from the first two rows (ghosts.wall_rows)
     viscous_damping: float = 0.0     # alpha of the momentum damping at alpha nu / r (Hessian operator only)
 
 
@@ -116,6 +117,7 @@ class Geometry:
     ghosts: Ghosts | None = None
     viscous_hess_w: np.ndarray | None = None  # quartic-fit Hessian weights (the Hessian viscous operator only)
     mate: np.ndarray | None = None  # reverse entry of each fluid pair (Eulerian only): one Riemann solve per pair
+    wall_rows: WallRows | None = None  # the rows each bent ghost reads its wall's curvature from (wall_curvature)
 
     def as_tuple(self):
         return (self.start, self.index, self.disp, self.dist, self.kern, self.gradw, self.self_kern)
@@ -161,6 +163,9 @@ def build_geometry(x: np.ndarray, V: np.ndarray, physics: Physics, domain: Domai
         # are rebuilt every stage (Lagrangian blast: +0.25 s against -0.06 s per step), so only a fixed geometry
         # gets them
         mate = None if physics.lagrangian else reverse_entries(start, index)
+        rows = None
+        if ghosts is not None and physics.bent_walls and physics.wall_curvature:
+            rows = wall_rows(ghosts, x[:n], V, start, index)
     with timer("mls_operators"):
         weight, self_weight = kern, self_kern
         if physics.mls_factor != 1.0:
@@ -173,7 +178,7 @@ def build_geometry(x: np.ndarray, V: np.ndarray, physics: Physics, domain: Domai
             keep = np.repeat(~quartic_ok, np.diff(start))
             viscous_hess_w[keep] = hess_w[keep]
     return Geometry(start, index, disp, dist, kern, gradw, self_kern, grad_w, hess_w, ok, h, ghosts, viscous_hess_w,
-                    mate)
+                    mate, rows)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -291,6 +296,8 @@ class Integrator:
                                             "hess_w", "mls_ok", "h", "viscous_hess_w", "mate")
                   if getattr(geo, f) is not None]
         weights = 0 if self._rate_weights is None else sum(a.nbytes for a in self._rate_weights)
+        if geo.wall_rows is not None:
+            weights += sum(a.nbytes for a in vars(geo.wall_rows).values())
         if self._smoothing_neighbours is not None:
             weights += sum(a.nbytes for a in self._smoothing_neighbours) + self._smoothing_work.nbytes
         return int(sum(a.nbytes for a in arrays)) + self._pair_flux.nbytes + weights
@@ -360,7 +367,7 @@ class Integrator:
                 # at a steady state it is exact
                 if self._wall_hessian is None or self._wall_hessian.shape[0] != n:
                     self._wall_hessian = np.zeros((n, self.physics.dim, n_hessian(self.physics.dim)))
-                bend = wall_bend(ghosts, self._wall_hessian)
+                bend = wall_bend(ghosts, self._wall_hessian, geo.wall_rows)
             if ghosts is not None:
                 prim, U_all, V_all, p, c = extend_fields(ghosts, prim, Uk, yk.V, p, c, self.energy, bend)
             slopes, slip, viscous_grad, velocity_hessian = self._slopes(geo, prim, n, bend)
