@@ -194,8 +194,7 @@ def assemble(case: Case) -> Simulation:
                       beta=case.scheme.beta, body_force=body_force, viscosity=case.fluid.viscosity,
                       mls_factor=case.scheme.mls_support / (2.0 * case.scheme.beta),
                       viscous_operator=case.scheme.viscous_operator,
-                      bent_walls=case.scheme.wall_extrapolation in ("quadratic", "wall_curvature"),
-                      wall_curvature=case.scheme.wall_extrapolation == "wall_curvature",
+                      wall_extrapolation=case.scheme.wall_extrapolation,
                       viscous_damping=case.scheme.viscous_damping,
                       flux_kind=FLUXES[case.scheme.flux], mach_floor=case.scheme.mach_floor)
     mood = Mood(cascade=tuple(case.scheme.order_cascade()), enabled=case.mood.enabled, pad=case.mood.pad,

@@ -248,6 +248,17 @@ def wall_rows(ghosts: Ghosts, x: np.ndarray, V: np.ndarray, start: np.ndarray, i
     return WallRows(first, second, w_first, w_second)
 
 
+@nb.njit(cache=True, inline="always")
+def _offset_from_row(x, j, f, axis, foot, inward, row):
+    """Squared distance of particle j from the point `row` inside the wall above f's foot point."""
+    into = inward * (x[j, axis] - foot)
+    lateral = 0.0
+    for a in range(x.shape[1]):
+        if a != axis:
+            lateral += (x[j, a] - x[f, a]) ** 2
+    return lateral + (into - row) ** 2
+
+
 @nb.njit(cache=True, parallel=True)
 def _wall_rows(source, normal_axis, span, x, V, start, index, first, second, w_first, w_second):
     n, dim = x.shape
@@ -263,21 +274,16 @@ def _wall_rows(source, normal_axis, span, x, V, start, index, first, second, w_f
         spacing = V[f] ** (1.0 / dim)
         inward = -1.0 if span[g, axis] > 0.0 else 1.0
         foot = x[f, axis] + 0.5 * span[g, axis]
-        near_best = np.inf
-        far_best = np.inf
-        near_pick = f
-        far_pick = f
-        for m in range(start[f] - 1, start[f + 1]):
-            j = f if m < start[f] else np.int64(index[m])
+        # the source is not in its own neighbour list: it is the first candidate for both rows
+        near_pick = far_pick = f
+        near_best = _offset_from_row(x, f, f, axis, foot, inward, 0.5 * spacing)
+        far_best = _offset_from_row(x, f, f, axis, foot, inward, 1.5 * spacing)
+        for k in range(start[f], start[f + 1]):
+            j = np.int64(index[k])
             if j >= n:
                 continue
-            into = inward * (x[j, axis] - foot)
-            lateral = 0.0
-            for a in range(dim):
-                if a != axis:
-                    lateral += (x[j, a] - x[f, a]) ** 2
-            near = lateral + (into - 0.5 * spacing) ** 2
-            far = lateral + (into - 1.5 * spacing) ** 2
+            near = _offset_from_row(x, j, f, axis, foot, inward, 0.5 * spacing)
+            far = _offset_from_row(x, j, f, axis, foot, inward, 1.5 * spacing)
             if near < near_best:
                 near_best, near_pick = near, j
             if far < far_best:

@@ -48,9 +48,13 @@ class Physics:
     viscous_operator: str = PAPER    # viscous.PAPER (eq. 9), CORRECTED (B^-1 grad W) or HESSIAN (quartic MLS)
     flux_kind: int = 0               # flux.RUSANOV or flux.RUSANOV_LOW_MACH
     mach_floor: float = 0.01
-    bent_walls: bool = False         # wall ghosts continue the velocity's curvature (ghosts.wall_bend)
-    wall_curvature: bool = False     # ... the curvature at the wall, from the first two rows (ghosts.wall_rows)
+    wall_extrapolation: str = "linear"  # linear (eq. 19), quadratic or wall_curvature (ghosts.wall_bend)
     viscous_damping: float = 0.0     # alpha of the momentum damping at alpha nu / r (Hessian operator only)
+
+    @property
+    def bent_walls(self) -> bool:
+        """Wall ghosts continue the velocity's curvature (quadratic: the source's own; wall_curvature: the wall's)."""
+        return self.wall_extrapolation != "linear"
 
 
 @dataclass(frozen=True)
@@ -164,7 +168,7 @@ def build_geometry(x: np.ndarray, V: np.ndarray, physics: Physics, domain: Domai
         # gets them
         mate = None if physics.lagrangian else reverse_entries(start, index)
         rows = None
-        if ghosts is not None and physics.bent_walls and physics.wall_curvature:
+        if ghosts is not None and physics.wall_extrapolation == "wall_curvature":
             rows = wall_rows(ghosts, x[:n], V, start, index)
     with timer("mls_operators"):
         weight, self_weight = kern, self_kern
