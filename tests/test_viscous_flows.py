@@ -9,7 +9,7 @@ from sphale_cli.assemble import assemble
 from sphale_cli.case import case_to_toml, load_case
 from sphale_cli.compare import compare_run, load_run
 from sphale_cli.driver import run_simulation
-from sphale_cli.numerics.ghosts import Wall, extend_fields, extend_slopes, make_ghosts, wall_bend
+from sphale_cli.numerics.ghosts import Wall, extend_fields, extend_slopes, make_ghosts, own_curvature_rows, wall_bend
 from sphale_cli.numerics.integrate import build_geometry
 from sphale_cli.numerics.mls import apply_operators
 
@@ -196,7 +196,7 @@ def test_wall_curvature_ghosts_continue_a_cubic_wall_profile_exactly(jitter):
     ghosts = geo.ghosts
     exact = u(ghosts.position[:, 1])
     d = 0.5 * np.abs(ghosts.span[:, 1])
-    for rows, error in ((geo.wall_rows, np.zeros(ghosts.count)), (None, 6.0 * b * d ** 3)):
+    for rows, error in ((geo.wall_rows, np.zeros(ghosts.count)), (own_curvature_rows(ghosts), 6.0 * b * d ** 3)):
         bend = wall_bend(ghosts, hessian, rows)
         prim_all, *_ = extend_fields(ghosts, prim, U, sim.initial.V, np.zeros(n), np.ones(n), False, bend)
         assert np.allclose(np.abs(prim_all[n:, 1] - exact), error, rtol=1e-9, atol=1e-12)

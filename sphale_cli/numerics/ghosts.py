@@ -248,6 +248,11 @@ def wall_rows(ghosts: Ghosts, x: np.ndarray, V: np.ndarray, start: np.ndarray, i
     return WallRows(first, second, w_first, w_second)
 
 
+def own_curvature_rows(ghosts: Ghosts) -> WallRows:
+    """The rows of wall_extrapolation = "quadratic": every ghost reads its source's own Hessian (1 H + 0 H)."""
+    return WallRows(ghosts.source, ghosts.source, np.ones(ghosts.count), np.zeros(ghosts.count))
+
+
 @nb.njit(cache=True, inline="always")
 def _offset_from_row(x, j, f, axis, foot, inward, row):
     """Squared distance of particle j from the point `row` inside the wall above f's foot point."""
@@ -298,7 +303,7 @@ def _wall_rows(source, normal_axis, span, x, V, start, index, first, second, w_f
         w_second[g] = -d1 / (d2 - d1)
 
 
-def wall_bend(ghosts: Ghosts, velocity_hessian: np.ndarray, rows: WallRows | None = None) -> np.ndarray:
+def wall_bend(ghosts: Ghosts, velocity_hessian: np.ndarray, rows: WallRows) -> np.ndarray:
     """(G, D) velocity added to each plane-wall ghost: d^2 d_nn u, d its source's wall distance.
 
     The mirror image continues u - u_W oddly through the wall: right for the linear part, a kink
@@ -307,13 +312,11 @@ def wall_bend(ghosts: Ghosts, velocity_hessian: np.ndarray, rows: WallRows | Non
     interior ran 5e-3 of the peak speed slow) and the viscous Hessian sees the wrong sign. Bent,
     the quadratic continues smoothly and still equals u_W at the wall. Corner ghosts stay straight.
 
-    d_nn u is the source's own curvature (rows None: wall_extrapolation = "quadratic"), or the wall's,
+    d_nn u is the source's own curvature (own_curvature_rows: wall_extrapolation = "quadratic"), or the wall's,
     extrapolated from the first two rows (wall_rows: "wall_curvature"). The exact continuation of a profile is
     u(-d) = 2 u_W - u(d) + d^2 d_nn u(wall) + O(d^4): the source's own curvature leaves d^3 d_nnn u, which in
     a boundary layer a few particles thick is of the order of the wall velocity at the outer ghosts.
     """
-    if rows is None:  # the source's own: 1 H + 0 H is H, so one kernel serves both
-        rows = WallRows(ghosts.source, ghosts.source, np.ones(ghosts.count), np.zeros(ghosts.count))
     out = np.empty((ghosts.count, ghosts.position.shape[1]))
     _wall_bend(rows.first, rows.second, rows.w_first, rows.w_second, ghosts.normal_axis, ghosts.span,
                velocity_hessian, out)

@@ -16,7 +16,7 @@ import numpy as np
 from . import plane_tait
 from .eos import STIFFENED, TAIT
 from .ghosts import (Ghosts, Wall, WallRows, bent_slopes, carried_gradients, extend_fields, fill_ghost_slopes,
-                     make_ghosts, slip_images, wall_bend, wall_rows)
+                     make_ghosts, own_curvature_rows, slip_images, wall_bend, wall_rows)
 from .mls import apply_operators, build_operators, hessians_at, n_hessian
 from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, keep_unsmooth, local_bounds, neighbourhood
 from .neighbours import find_neighbours
@@ -121,7 +121,7 @@ class Geometry:
     ghosts: Ghosts | None = None
     viscous_hess_w: np.ndarray | None = None  # quartic-fit Hessian weights (the Hessian viscous operator only)
     mate: np.ndarray | None = None  # reverse entry of each fluid pair (Eulerian only): one Riemann solve per pair
-    wall_rows: WallRows | None = None  # the rows each bent ghost reads its wall's curvature from (wall_curvature)
+    wall_rows: WallRows | None = None  # the rows each bent ghost reads its curvature from (bent walls only)
 
     def as_tuple(self):
         return (self.start, self.index, self.disp, self.dist, self.kern, self.gradw, self.self_kern)
@@ -168,8 +168,9 @@ def build_geometry(x: np.ndarray, V: np.ndarray, physics: Physics, domain: Domai
         # gets them
         mate = None if physics.lagrangian else reverse_entries(start, index)
         rows = None
-        if ghosts is not None and physics.wall_extrapolation == "wall_curvature":
-            rows = wall_rows(ghosts, x[:n], V, start, index)
+        if ghosts is not None and physics.bent_walls:
+            rows = (wall_rows(ghosts, x[:n], V, start, index) if physics.wall_extrapolation == "wall_curvature"
+                    else own_curvature_rows(ghosts))
     with timer("mls_operators"):
         weight, self_weight = kern, self_kern
         if physics.mls_factor != 1.0:
