@@ -204,7 +204,9 @@ def assemble(case: Case) -> Simulation:
     domain = build_domain(case, V)
     state = ParticleState(x=x, V=V, VU=U * V[:, None])
     smoothing = case.time.residual_smoothing
+    sound_speed = case.time.preconditioning.sound_speed
     integrator = Integrator(physics, mood, domain, state, build_walls(case), INTEGRATORS[case.time.integrator],
-                            residual_smoothing=smoothing.coefficient, smoothing_sweeps=smoothing.sweeps)
+                            residual_smoothing=smoothing.coefficient, smoothing_sweeps=smoothing.sweeps,
+                            preconditioning=1.0 if sound_speed is None else (sound_speed / case.eos.c0) ** 2)
     integrator.restore(carried)
     return Simulation(case, physics, mood, domain, integrator, state, start_time, start_note)

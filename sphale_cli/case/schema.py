@@ -399,6 +399,18 @@ class ResidualSmoothing(Section):
                                                     "neighbour sum per conservative variable.")
 
 
+class Preconditioning(Section):
+    """Low-Mach preconditioning of a steady state's pseudo-time (docs/schemes.md)."""
+    sound_speed: PositiveFloat | None = Field(
+        None, description="c' [m/s]: the continuity rate is scaled by (c' / eos.c0)^2 and the velocity rate kept, "
+                          "so that sound runs at about c' instead of c0 and the step, h / (c + |u|), grows toward "
+                          "h / (c' + |u|); the steady state is the scheme's own. Well above the flow speed and "
+                          "below eos.c0; needs time.steady_tolerance, eos.kind = 'tait' and the Eulerian frame. Once the "
+                          "preconditioned rates pass the steady test the run steps on without it and must pass the "
+                          "test again. The step is then capped by the flow: the 100 x 100 Re 1000 cavity takes "
+                          "c' = 4 at cfl = 3.0. Omitted: off.")
+
+
 class Time(Section):
     end: PositiveFloat = Field(description="Final simulation time [s].")
     integrator: Literal["ssprk3", "ssprk43"] = Field(
@@ -418,6 +430,7 @@ class Time(Section):
                          "compressible flow keeps ringing with, short against the flow's own time scale.")
     steady_acceleration: SteadyAcceleration = SteadyAcceleration()
     residual_smoothing: ResidualSmoothing = ResidualSmoothing()
+    preconditioning: Preconditioning = Preconditioning()
 
     @model_validator(mode="after")
     def _acceleration_needs_a_tolerance(self):
@@ -428,6 +441,10 @@ class Time(Section):
             raise ValueError(f"time.residual_smoothing.coefficient = {self.residual_smoothing.coefficient:g} needs "
                              "time.steady_tolerance: the smoothed rates keep the steady state but not the "
                              "transient")
+        if self.preconditioning.sound_speed is not None and self.steady_tolerance is None:
+            raise ValueError(f"time.preconditioning.sound_speed = {self.preconditioning.sound_speed:g} needs "
+                             "time.steady_tolerance: the preconditioned pseudo-time keeps the steady state but not "
+                             "the transient")
         return self
 
     @model_validator(mode="after")
@@ -530,6 +547,7 @@ class Case(Section):
         if smoothing > 0.0 and self.mood.enabled:
             raise ValueError(f"time.residual_smoothing.coefficient = {smoothing:g} needs mood.enabled = false: "
                              "MOOD re-evaluates flagged particles alone, and the smoothed rates couple them all")
+        self._check_preconditioning()
         if isinstance(self.initial, RiemannInitial):
             self._check_riemann(self.initial, dim)
         elif isinstance(self.initial, BlastInitial):
@@ -563,6 +581,21 @@ class Case(Section):
             if self.fluid.viscosity > 0.0:
                 raise ValueError("reference.kind = 'radial_fv' is for inviscid flow: fluid.viscosity must be 0")
         return self
+
+    def _check_preconditioning(self) -> None:
+        sound_speed = self.time.preconditioning.sound_speed
+        if sound_speed is None:
+            return
+        name = f"time.preconditioning.sound_speed = {sound_speed:g}"
+        if self.eos.kind != "tait":
+            raise ValueError(f"{name} needs eos.kind = 'tait' (not {self.eos.kind!r}): the stiffened gas's energy "
+                             "row is not preconditioned")
+        if sound_speed >= self.eos.c0:
+            raise ValueError(f"{name} must lie below eos.c0 = {self.eos.c0:g}: it is the sound speed of the "
+                             "pseudo-time, which the preconditioning slows")
+        if self.frame.kind != "eulerian":
+            raise ValueError(f"{name} needs frame.kind = 'eulerian' (not {self.frame.kind!r}): the Lagrangian "
+                             "frame moves the particles with the velocity, in physical time")
 
     def _check_boundaries(self, dim: int) -> None:
         b = self.boundaries

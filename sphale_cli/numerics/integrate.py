@@ -21,6 +21,7 @@ from .mls import apply_operators, build_operators, hessians_at, n_hessian
 from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, keep_unsmooth, local_bounds, neighbourhood
 from .neighbours import find_neighbours
 from .pairs import pair_kernels, reverse_entries, scaled_kernels
+from .preconditioning import precondition_rates, wave_speed
 from .rates import compute_rates, pair_fluxes
 from .smoothing import smooth_rates, smoothing_neighbours
 from .state import primitives
@@ -209,7 +210,8 @@ def _lower_orders(flagged, ppd, next_order):
 
 
 @nb.njit(cache=True, parallel=True)
-def _stable_dt(h, c, prim, dim, lagrangian, viscosity, cfl, viscous_cfl):
+def _stable_dt(h, c, prim, dim, lagrangian, viscosity, cfl, viscous_cfl, preconditioning):
+    """preconditioning: beta of the continuity rate (preconditioning.py), 1 for none (the speed is then c + |u|)."""
     n = h.size
     best = np.empty(n)
     for i in nb.prange(n):
@@ -218,7 +220,7 @@ def _stable_dt(h, c, prim, dim, lagrangian, viscosity, cfl, viscous_cfl):
             u2 = 0.0
             for d in range(dim):
                 u2 += prim[i, 1 + d] * prim[i, 1 + d]
-            speed += np.sqrt(u2)
+            speed = c[i] + np.sqrt(u2) if preconditioning == 1.0 else wave_speed(np.sqrt(u2), c[i], preconditioning)
         dt = cfl * h[i] / speed
         if viscosity > 0.0:
             dt = min(dt, viscous_cfl * h[i] * h[i] * prim[i, 0] / viscosity)
@@ -232,7 +234,7 @@ class Integrator:
 
     def __init__(self, physics: Physics, mood: Mood, domain: Domain, state: ParticleState,
                  walls: tuple[Wall, ...] = (), stages: tuple[tuple[float, float, float], ...] = SSPRK3,
-                 residual_smoothing: float = 0.0, smoothing_sweeps: int = 2):
+                 residual_smoothing: float = 0.0, smoothing_sweeps: int = 2, preconditioning: float = 1.0):
         self.physics = physics
         self.stages = stages
         self.walls = tuple(walls)
@@ -280,6 +282,12 @@ class Integrator:
         self._unsolved = (np.zeros((0, nvar)), np.zeros(0, dtype=np.int64))
         # implicit residual smoothing (smoothing.py): a steady state's pseudo-time only, on a fixed geometry
         self.residual_smoothing, self.smoothing_sweeps = float(residual_smoothing), int(smoothing_sweeps)
+        # low-Mach preconditioning (preconditioning.py): beta of the continuity rate, 1 for none
+        self.preconditioning = float(preconditioning)
+        if not 0.0 < self.preconditioning <= 1.0:
+            raise ValueError(f"preconditioning beta = {preconditioning} must lie in (0, 1]")
+        if self.preconditioning < 1.0 and (physics.lagrangian or self.energy):
+            raise ValueError("low-Mach preconditioning needs the Eulerian frame and the Tait EOS")
         self._smoothing_neighbours = self._smoothing_work = None
         if self.residual_smoothing > 0.0:
             if fixed is None:
@@ -332,7 +340,13 @@ class Integrator:
         prim, _, c = primitives(state.U, self.physics.eos_kind, self.physics.eos)
         h = smoothing_length(state.V, self.physics.beta, self.physics.dim)
         return float(_stable_dt(h, c, prim, self.physics.dim, self.physics.lagrangian,
-                                self.physics.viscosity, cfl, viscous_cfl))
+                                self.physics.viscosity, cfl, viscous_cfl, self.preconditioning))
+
+    def end_preconditioning(self) -> bool:
+        """Step the rates as they are from now on; True if they were preconditioned until now."""
+        was = self.preconditioning < 1.0
+        self.preconditioning = 1.0
+        return was
 
     def first_inadmissible(self, state: ParticleState) -> tuple[int, str] | None:
         """(particle, reason) of the first particle whose state the EOS does not admit, None if all are."""
@@ -420,6 +434,8 @@ class Integrator:
                                   pairs)
                 if self.viscous:
                     add_rows(active, self._dVU, self._dVU_viscous)
+                if self.preconditioning < 1.0:
+                    precondition_rates(active, self.preconditioning, prim, self._dVU)
                 if self.residual_smoothing > 0.0 and active is everyone:
                     smooth_rates(self._smoothing_neighbours, yk.V, self.residual_smoothing, self.smoothing_sweeps,
                                  self._dVU, self._smoothing_work)
