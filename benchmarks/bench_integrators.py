@@ -27,7 +27,8 @@ BLAST_NORMS = ["density.L1", "density.overshoot", "density.radial_scatter.rms"]
 # scene: (case, overrides, ssprk3's Courant number, the error norms shown)
 SCENES = {
     "cavity_re100_30": ("cases/ci/cavity_re100.toml", [], 0.8, ["u_centreline.rms", "v_centreline.rms"]),
-    "cavity_re1000_30": ("cases/cavity_re1000.toml", ["particles.count=[30, 30]"], 1.0,
+    # the case's pseudo-time stepping without its preconditioning, whose step the flow caps, not the integrator
+    "cavity_re1000_30": ("cases/cavity_re1000.toml", ["particles.count=[30, 30]", "time.preconditioning={}"], 1.0,
                          ["u_centreline.rms", "v_centreline.rms"]),
     # MOOD on at four particles per half wavelength: ssprk43 at twice the step trips the NAD (docs/schemes.md)
     "taylor_green_re100_dx25": ("cases/taylor_green_re100.toml", ["particles.spacing=0.04", "time.end=1.0"], 0.4,

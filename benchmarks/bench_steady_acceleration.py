@@ -1,8 +1,9 @@
-"""Steps and solve time to a steady state with plain time stepping, with reduced-rank extrapolation, and with
-both extrapolation and residual smoothing.
+"""Steps and solve time to a steady state with plain time stepping, with reduced-rank extrapolation, with
+both extrapolation and residual smoothing, and with all that and low-Mach preconditioning.
 
     python benchmarks/bench_steady_acceleration.py [--only couette|cavity_re100|cavity_re1000_30]
         [--rre KEY=VALUE ...] [--smoothing EPS] [--smoothing-cfl FACTOR]
+        [--preconditioning C] [--preconditioning-cfl FACTOR]
 
 Each scene runs twice from the same start, `[time.steady_acceleration] kind = "none"` and `"rre"`, to its own
 steady-state stop. A third run, the reference, goes on from the plain run's end to a tolerance 1000 times
@@ -12,8 +13,10 @@ mode can agree with each other far better than either agrees with it. The table 
 solve seconds, the number of jumps, and each stop's distance from the reference (max and RMS of the velocity
 difference, in units of the largest speed). `--rre rank=8 --rre stop_factor=1.0` overrides the scene's
 settings. The third mode, rre+smooth, adds `[time.residual_smoothing] coefficient = EPS` (2 by default) with
-MOOD off and the step FACTOR (2 by default) times the scene's CFL. Step counts do not depend on the machine;
-solve seconds do.
+MOOD off and the step FACTOR (2 by default) times the scene's CFL. The fourth, +precond, adds
+`[time.preconditioning] sound_speed = C` (0.4 eos.c0 by default) to the third at FACTOR (0.75 by default) times its
+CFL (Eulerian Tait scenes). Step counts do not depend on the machine; solve seconds
+do.
 """
 from __future__ import annotations
 
@@ -30,9 +33,11 @@ from sphale_cli.compare import load_run
 SCENES = {
     "couette": ("cases/ci/couette_re10.toml", ["time.end=40.0"], {"rank": "2", "start": "2.0"}),
     "cavity_re100": ("cases/ci/cavity_re100.toml", [], {}),
-    # the measurements in docs/schemes.md were made with ssprk3 at CFL 0.8, before the case moved to ssprk43
+    # the measurements in docs/schemes.md were made with ssprk3 at CFL 0.8, before the case moved to ssprk43, and
+    # without the case's preconditioning (the +precond mode adds it back)
     "cavity_re1000_30": ("cases/cavity_re1000.toml",
-                         ["particles.count=[30, 30]", "time.cfl=0.8", 'time.integrator="ssprk3"'], {}),
+                         ["particles.count=[30, 30]", "time.cfl=0.8", 'time.integrator="ssprk3"',
+                          "time.preconditioning={}"], {}),
 }
 REFERENCE_TIGHTENING = 1e-3
 
@@ -55,6 +60,10 @@ def main() -> None:
                         help="time.residual_smoothing.coefficient of the rre+smooth runs (0: leave them out)")
     parser.add_argument("--smoothing-cfl", type=float, default=2.0, metavar="FACTOR",
                         help="their CFL over the scene's")
+    parser.add_argument("--preconditioning", type=float, default=0.4, metavar="C",
+                        help="time.preconditioning.sound_speed of the +precond runs over eos.c0 (0: leave them out)")
+    parser.add_argument("--preconditioning-cfl", type=float, default=0.75, metavar="FACTOR",
+                        help="their CFL over the rre+smooth runs'")
     args = parser.parse_args()
     extra = dict(item.split("=", 1) for item in args.rre)
     header = (f"{'scene':18} {'mode':10} {'steps':>7} {'t_end':>8} {'solve s':>8} {'jumps':>5} "
@@ -67,7 +76,8 @@ def main() -> None:
         for name in args.only:
             case_file, overrides, options = SCENES[name]
             rre = acceleration({"kind": '"rre"', **options, **extra})
-            scene_time = load_case(case_file, overrides).time
+            scene = load_case(case_file, overrides)
+            scene_time = scene.time
             tolerance = scene_time.steady_tolerance
             plain_dir = Path(tmp) / f"{name}_plain"
             plain, u_plain = run(case_file, overrides + [acceleration({"kind": '"none"'})], plain_dir)
@@ -79,6 +89,13 @@ def main() -> None:
                     rre, "mood.enabled = false", f"time.residual_smoothing.coefficient = {args.smoothing!r}",
                     f"time.cfl = {cfl!r}"], Path(tmp) / f"{name}_smoothed")
                 runs.append(("rre+smooth", smoothed, u_smoothed))
+                if args.preconditioning > 0.0 and scene.eos.kind == "tait" and scene.frame.kind == "eulerian":
+                    sound_speed = args.preconditioning * scene.eos.c0
+                    preconditioned, u_preconditioned = run(case_file, overrides + [
+                        rre, "mood.enabled = false", f"time.residual_smoothing.coefficient = {args.smoothing!r}",
+                        f"time.cfl = {cfl * args.preconditioning_cfl!r}",
+                        f"time.preconditioning.sound_speed = {sound_speed!r}"], Path(tmp) / f"{name}_preconditioned")
+                    runs.append(("+precond", preconditioned, u_preconditioned))
             reference, u_reference = run(case_file, overrides + [
                 rre, f"time.steady_tolerance = {tolerance * REFERENCE_TIGHTENING!r}", "time.end = 1e6",
                 f'initial = {{ kind = "snapshot", run = "{plain_dir.as_posix()}", mode = "resume" }}'],
