@@ -15,8 +15,7 @@ difference, in units of the largest speed). `--rre rank=8 --rre stop_factor=1.0`
 settings. The third mode, rre+smooth, adds `[time.residual_smoothing] coefficient = EPS` (2 by default) with
 MOOD off and the step FACTOR (2 by default) times the scene's CFL. The fourth, +precond, adds
 `[time.preconditioning] sound_speed = C` (0.4 eos.c0 by default) to the third at FACTOR (0.75 by default) times its
-CFL (Eulerian Tait scenes). Step counts do not depend on the machine; solve seconds
-do.
+CFL (Eulerian Tait scenes). Step counts do not depend on the machine; solve seconds do.
 """
 from __future__ import annotations
 
@@ -77,24 +76,22 @@ def main() -> None:
             case_file, overrides, options = SCENES[name]
             rre = acceleration({"kind": '"rre"', **options, **extra})
             scene = load_case(case_file, overrides)
-            scene_time = scene.time
-            tolerance = scene_time.steady_tolerance
+            tolerance = scene.time.steady_tolerance
             plain_dir = Path(tmp) / f"{name}_plain"
             plain, u_plain = run(case_file, overrides + [acceleration({"kind": '"none"'})], plain_dir)
             fast, u_fast = run(case_file, overrides + [rre], Path(tmp) / f"{name}_rre")
             runs = [("plain", plain, u_plain), ("rre", fast, u_fast)]
             if args.smoothing > 0.0:
-                cfl = scene_time.cfl * args.smoothing_cfl
-                smoothed, u_smoothed = run(case_file, overrides + [
-                    rre, "mood.enabled = false", f"time.residual_smoothing.coefficient = {args.smoothing!r}",
-                    f"time.cfl = {cfl!r}"], Path(tmp) / f"{name}_smoothed")
+                cfl = scene.time.cfl * args.smoothing_cfl
+                smoothing = [rre, "mood.enabled = false", f"time.residual_smoothing.coefficient = {args.smoothing!r}"]
+                smoothed, u_smoothed = run(case_file, overrides + smoothing + [f"time.cfl = {cfl!r}"],
+                                           Path(tmp) / f"{name}_smoothed")
                 runs.append(("rre+smooth", smoothed, u_smoothed))
                 if args.preconditioning > 0.0 and scene.eos.kind == "tait" and scene.frame.kind == "eulerian":
-                    sound_speed = args.preconditioning * scene.eos.c0
-                    preconditioned, u_preconditioned = run(case_file, overrides + [
-                        rre, "mood.enabled = false", f"time.residual_smoothing.coefficient = {args.smoothing!r}",
+                    preconditioned, u_preconditioned = run(case_file, overrides + smoothing + [
                         f"time.cfl = {cfl * args.preconditioning_cfl!r}",
-                        f"time.preconditioning.sound_speed = {sound_speed!r}"], Path(tmp) / f"{name}_preconditioned")
+                        f"time.preconditioning.sound_speed = {args.preconditioning * scene.eos.c0!r}"],
+                        Path(tmp) / f"{name}_preconditioned")
                     runs.append(("+precond", preconditioned, u_preconditioned))
             reference, u_reference = run(case_file, overrides + [
                 rre, f"time.steady_tolerance = {tolerance * REFERENCE_TIGHTENING!r}", "time.end = 1e6",

@@ -175,7 +175,7 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
                     if acceleration.kind == "rre" else None)
     window_sum = np.zeros_like(state.VU)  # the time integral of VU over the open steady window
     last_change = None
-    preconditioned_until = None  # (step, t) where a preconditioned run's pseudo-time ended
+    preconditioning_ended = {"ended_at_step": None, "ended_at_time": None}  # where its pseudo-time ended
     start_wall = time.perf_counter()
     with _sigterm_requests_a_stop() as termination:
         try:
@@ -235,16 +235,14 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
                 if change is not None and change < steady_tolerance and integrator.end_preconditioning():
                     # a preconditioned run can pass the test far from the steady state (30 x 30 Re 1000 at c' = 3:
                     # 7.6% of the RMS speed away, docs/schemes.md): it passes only on a window of the rates as they
-                    # are, so the state it stops in is the scheme's own
-                    preconditioned_until = (step, t)
+                    # are, so the state it stops in is the scheme's own; the window just closed, so the next one
+                    # opens here, and the forecast starts anew on the unpreconditioned relaxation
+                    preconditioning_ended = {"ended_at_step": step, "ended_at_time": t}
                     log.record(step=step, time=t, event="preconditioning_stopped", velocity_change_rate=change,
                                message=f"change rate {change:.3g} /s < time.steady_tolerance: the steady test "
                                        "is repeated on a window of unpreconditioned steps")
-                    window_state, window_start = state, t
-                    window_sum.fill(0.0)
                     forecast = SteadyForecast(steady_tolerance)
-                    change = None
-                if change is not None and change < steady_tolerance:
+                elif change is not None and change < steady_tolerance:
                     status, message = "steady", (f"steady state at t = {t:.6g} (step {step}): velocity change rate "
                                                  f"{change:.3g} /s < time.steady_tolerance = {steady_tolerance:g}")
                     log.record(step=step, time=t, event="steady", velocity_change_rate=change)
@@ -302,9 +300,7 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
             "kind": acceleration.kind, "rank": acceleration.rank, "extrapolations": extrapolator.accepted,
             "rejected": extrapolator.rejected, "stopped": extrapolator.stop_reason},
         "preconditioning": None if case.time.preconditioning.sound_speed is None else {
-            "sound_speed": case.time.preconditioning.sound_speed,
-            "ended_at_step": None if preconditioned_until is None else preconditioned_until[0],
-            "ended_at_time": None if preconditioned_until is None else preconditioned_until[1]},
+            "sound_speed": case.time.preconditioning.sound_speed, **preconditioning_ended},
         "mood": {**mood_stats, "enabled": sim.mood.enabled,
                  "mean_fallback_fraction": mood_stats["fallback_particle_steps"] / (n * step) if step else 0.0},
         "memory": {"peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
