@@ -10,7 +10,8 @@ loaded), with the solver phases apart, for:
   operator and the low-Mach flux cost;
 - the lid-driven cavity Re 100 at 50 x 50 and 100 x 100 (walls: ghost refresh included), and at
   100 x 100 also with the generic kernels in place of the 2D Tait fast path (numerics/plane_tait.py,
-  bit-identical), to show what the fast path saves. On the fast path the velocity Hessian of the
+  bit-identical), to show what the fast path saves, and with low-Mach preconditioning, to show what a step of
+  it costs. On the fast path the velocity Hessian of the
   viscous term is formed in the derivative pass, so its cost sits in the mls_derivatives column.
 """
 from __future__ import annotations
@@ -40,6 +41,8 @@ RUNS = [
      ["particles.count=[50, 50]", 'scheme.wall_extrapolation="linear"', "mood.enabled=true"] + PAPER_SCHEME),
     ("cavity Re100 100x100", "cases/cavity_re100.toml", []),
     ("  same, generic kernels", "cases/cavity_re100.toml", [], False),
+    # one pass over the rates a stage (numerics/preconditioning.py); the longer step it allows is not counted here
+    ("  same, preconditioned c'=4", "cases/cavity_re100.toml", ["time.preconditioning.sound_speed=4.0"]),
 ]
 
 
