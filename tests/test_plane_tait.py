@@ -18,6 +18,8 @@ SCENES = {
     "poiseuille": ("cases/ci/poiseuille_re10.toml", ["particles.count=[8, 16]"]),
     # periodic both ways, no walls, MOOD on
     "taylor-green": ("cases/ci/taylor_green_re100_dx50.toml", ["particles.spacing=0.05"]),
+    # a Tait gamma other than water's: the general pressure branch of the vectorised Riemann solves
+    "taylor-green, gamma = 5": ("cases/ci/taylor_green_re100_dx50.toml", ["particles.spacing=0.05", "eos.gamma=5.0"]),
     # inviscid: no viscous Hessian in the fused derivative pass
     "taylor-green, inviscid": ("cases/ci/taylor_green_re100_dx50.toml",
                                ["particles.spacing=0.05", "fluid.viscosity=0.0", 'reference = { kind = "none" }']),
@@ -52,3 +54,21 @@ def test_the_fast_path_reproduces_the_generic_kernels_bit_for_bit(scene):
 def test_scenes_off_the_fast_path_keep_the_generic_kernels():
     for case_file in ("cases/ci/blast_radial.toml", "cases/ci/riemann_r1_strip.toml"):
         assert not assemble(load_case(case_file)).integrator.plane_tait
+
+
+def test_every_pair_is_listed_once_and_read_by_both_of_its_rows():
+    from sphale_cli.numerics.plane_tait import half_pairs
+    sim = assemble(load_case("cases/ci/cavity_re100.toml", ["particles.count=[12, 12]"]))
+    geo = sim.integrator.geometry(sim.initial)
+    first, second, shape, entry_pair = half_pairs(geo.start, geo.index, geo.disp, geo.dist, geo.mate)
+    n_fluid = geo.start.size - 1
+    rows = np.repeat(np.arange(n_fluid), np.diff(geo.start))
+    assert np.all(first < second)  # from the lower-index particle; ghosts come after the fluid
+    assert len(set(zip(first.tolist(), second.tolist()))) == first.size
+    # every entry reads the pair of its two particles, fluid-ghost pairs included
+    low, high = np.minimum(rows, geo.index), np.maximum(rows, geo.index)
+    assert np.array_equal(first[entry_pair], low) and np.array_equal(second[entry_pair], high)
+    assert np.count_nonzero(geo.index > rows) == first.size  # no pair missing, none twice
+    k = np.flatnonzero(geo.index > rows)
+    assert np.array_equal(shape[4], geo.dist[k])
+    assert np.array_equal(shape[0], geo.disp[k, 0] / geo.dist[k])

@@ -5,8 +5,9 @@ dimension and the variables through small scratch arrays, which the compiler kee
 memory. Here D = 2 and the primitives are (rho, u, v), so every state, slope and sum is a
 scalar it keeps in registers: the same arithmetic in the same order, so the results are
 bit-identical to the generic kernels' (tests/test_plane_tait.py), two to three times
-faster. Two more savings need the fixed geometry: each pair's flux is written into both of its
-entries, so the rates read every row in order instead of through the reverse entries, and the
+faster. More savings need the fixed geometry: each pair is listed once with its normal and half
+displacement (half_pairs) and solved once into its own column, which both rows read; the Riemann
+solves of a block of pairs run in one vectorised loop after their states are gathered; and the
 per-entry weights 2 V_j |grad W_ij| and the zero-order sums are computed once (rate_weights).
 Anything else (1D, the stiffened gas, the Lagrangian frame, MOOD's recomputation of a few
 neighbourhoods) takes the generic kernels.
@@ -139,60 +140,147 @@ def _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, n0, n1, eos, water, scale, low
     return mass, momentum_x, momentum_y
 
 
+@nb.njit(cache=True)
+def half_pairs(start, index, disp, dist, mate):
+    """Each pair of the fixed geometry once, solved from its lower-index particle (a ghost neighbour always has
+    the higher index): its two particles, its (n_x, n_y, d_x / 2, d_y / 2, r), and per neighbour entry the pair
+    whose flux that row reads; coincident particles read pair n_pairs, a column of zeros."""
+    n = start.size - 1
+    n_pairs = 0
+    for i in range(n):
+        for k in range(start[i], start[i + 1]):
+            if index[k] > i and dist[k] > 0.0:
+                n_pairs += 1
+    # 32-bit like the neighbour index: 1.8 kB a particle at 46 neighbours, with the flux columns
+    first = np.empty(n_pairs, dtype=np.int32)
+    second = np.empty(n_pairs, dtype=np.int32)
+    shape = np.empty((5, n_pairs))
+    entry_pair = np.full(index.size, n_pairs, dtype=np.int32)
+    p = 0
+    for i in range(n):
+        for k in range(start[i], start[i + 1]):
+            r = dist[k]
+            if index[k] > i and r > 0.0:
+                first[p] = i
+                second[p] = index[k]
+                shape[0, p] = disp[k, 0] / r
+                shape[1, p] = disp[k, 1] / r
+                shape[2, p] = 0.5 * disp[k, 0]
+                shape[3, p] = 0.5 * disp[k, 1]
+                shape[4, p] = r
+                entry_pair[k] = p
+                p += 1
+    for i in range(n):
+        for k in range(start[i], start[i + 1]):
+            if index[k] < i and dist[k] > 0.0:
+                entry_pair[k] = entry_pair[mate[k]]
+    return first, second, shape, entry_pair
+
+
+PAIR_BLOCK = 256  # pairs gathered, then solved, together: the block's buffers stay in the L1 cache
+_STATE_ROWS = 11  # what _solve_block reads of a pair: its two midpoint states, theta's floor, damping, n, r
+
+
 @nb.njit(cache=True, parallel=True)
-def pair_fluxes(ppd, geometry, fields, slopes, slip, physics, flux, mate):
-    """rates.pair_fluxes: G . n of every fluid entry whose neighbour has the higher index, written also into
-    its reverse entry mate[k] (the one writer of that row), so that rates reads each row's fluxes in order."""
-    start, index, disp, dist = geometry[0], geometry[1], geometry[2], geometry[3]
+def pair_fluxes(ppd, pairs, n_fluid, fields, slopes, slip, physics, flux):
+    """rates.pair_fluxes over the half_pairs list: G . n of each pair into flux[:, pair] (3 x n_pairs + 1; the last
+    column stays zero); particles from n_fluid on are ghosts. Each block of pairs gathers its midpoint states first (scalar: the loads are indirect),
+    then solves them all in one loop the compiler vectorises (_solve_block)."""
+    first, second, shape = pairs
     prim = fields[0]
     grad, hess = slopes
     prim_slip, grad_slip, hess_slip = slip
     eos = physics[1]
-    flux_kind, mach_floor, top_order, viscous_damping = physics[4], physics[5], physics[6], physics[7]
-    n_fluid = start.size - 1
+    low_mach = physics[4] == RUSANOV_LOW_MACH
+    mach_floor, top_order, viscous_damping = physics[5], physics[6], physics[7]
+    n_pairs = first.size
     with_slip = prim_slip.shape[0] > 0
     water = eos[2] == 7.0
     scale = eos[0] * eos[1] * eos[1] / eos[2]
-    for i in nb.prange(n_fluid):
-        for k in range(start[i], start[i + 1]):
-            j = np.int64(index[k])
-            r = dist[k]
-            if j <= i or r <= 0.0:
-                continue
-            n0 = disp[k, 0] / r
-            n1 = disp[k, 1] / r
-            d0 = 0.5 * disp[k, 0]
-            d1 = 0.5 * disp[k, 1]
+    for block in nb.prange((n_pairs + PAIR_BLOCK - 1) // PAIR_BLOCK):
+        lo = block * PAIR_BLOCK
+        hi = min(n_pairs, lo + PAIR_BLOCK)
+        states = np.empty((_STATE_ROWS, PAIR_BLOCK))
+        solved = np.empty((3, PAIR_BLOCK))
+        for p in range(lo, hi):
+            i = np.int64(first[p])
+            j = np.int64(second[p])
+            d0 = shape[2, p]
+            d1 = shape[3, p]
             q0 = 0.5 * d0 * d0
             q1 = d0 * d1
             q2 = 0.5 * d1 * d1
             order = min(ppd[i], ppd[j])
-            rL = _taylor(prim, grad, hess, i, 0, d0, d1, q0, q1, q2, order)
-            uL = _taylor(prim, grad, hess, i, 1, d0, d1, q0, q1, q2, order)
-            vL = _taylor(prim, grad, hess, i, 2, d0, d1, q0, q1, q2, order)
-            rR = _taylor(prim, grad, hess, j, 0, -d0, -d1, q0, q1, q2, order)
-            uR = _taylor(prim, grad, hess, j, 1, -d0, -d1, q0, q1, q2, order)
-            vR = _taylor(prim, grad, hess, j, 2, -d0, -d1, q0, q1, q2, order)
-            if flux_kind == RUSANOV_LOW_MACH and order >= top_order and order >= 3 and j < n_fluid:
-                extra = viscous_damping / (0.5 * (rL + rR) * r) if viscous_damping > 0.0 else 0.0
-                mass, mx, my = _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, n0, n1, eos, water, scale, True,
-                                                     mach_floor, extra)
-            else:
-                mass, mx, my = _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, n0, n1, eos, water, scale, False, 0.0, 0.0)
+            b = p - lo
+            states[0, b] = _taylor(prim, grad, hess, i, 0, d0, d1, q0, q1, q2, order)
+            states[1, b] = _taylor(prim, grad, hess, i, 1, d0, d1, q0, q1, q2, order)
+            states[2, b] = _taylor(prim, grad, hess, i, 2, d0, d1, q0, q1, q2, order)
+            states[3, b] = _taylor(prim, grad, hess, j, 0, -d0, -d1, q0, q1, q2, order)
+            states[4, b] = _taylor(prim, grad, hess, j, 1, -d0, -d1, q0, q1, q2, order)
+            states[5, b] = _taylor(prim, grad, hess, j, 2, -d0, -d1, q0, q1, q2, order)
+            # the low-Mach dissipation on pairs both of whose particles keep the top order; elsewhere theta = 1 and
+            # no damping, which is the full Rusanov speed (min(S, max|u.n| + max c) = S)
+            reduced = low_mach and order >= top_order and order >= 3 and j < n_fluid
+            states[6, b] = mach_floor if reduced else 1.0
+            states[7, b] = viscous_damping if reduced else 0.0
+            states[8, b] = shape[0, p]
+            states[9, b] = shape[1, p]
+            states[10, b] = shape[4, p]
+        _solve_block(states, hi - lo, eos, water, scale, low_mach, solved)
+        for p in range(lo, hi):
+            b = p - lo
+            flux[0, p] = solved[0, b]
+            flux[1, p] = solved[1, b]
+            flux[2, p] = solved[2, b]
+            j = np.int64(second[p])
             if with_slip and j >= n_fluid:
+                i = np.int64(first[p])
                 g = j - n_fluid
+                d0 = shape[2, p]
+                d1 = shape[3, p]
+                q0 = 0.5 * d0 * d0
+                q1 = d0 * d1
+                q2 = 0.5 * d1 * d1
+                order = min(ppd[i], ppd[j])
                 rS = _taylor(prim_slip, grad_slip, hess_slip, g, 0, -d0, -d1, q0, q1, q2, order)
                 uS = _taylor(prim_slip, grad_slip, hess_slip, g, 1, -d0, -d1, q0, q1, q2, order)
                 vS = _taylor(prim_slip, grad_slip, hess_slip, g, 2, -d0, -d1, q0, q1, q2, order)
-                mass = _local_lax_friedrichs(rL, uL, vL, rS, uS, vS, n0, n1, eos, water, scale, False, 0.0, 0.0)[0]
-            flux[k, 0] = mass
-            flux[k, 1] = mx
-            flux[k, 2] = my
-            reverse = mate[k]
-            if reverse >= 0:
-                flux[reverse, 0] = mass
-                flux[reverse, 1] = mx
-                flux[reverse, 2] = my
+                flux[0, p] = _local_lax_friedrichs(states[0, b], states[1, b], states[2, b], rS, uS, vS,
+                                                   shape[0, p], shape[1, p], eos, water, scale, False, 0.0, 0.0)[0]
+
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _solve_block(states, count, eos, water, scale, low_mach, solved):
+    """The Riemann solves of a block of gathered midpoint states, in a loop the compiler vectorises (four pairs to
+    an AVX2 instruction). That needs a loop without branches: water and low_mach are the same for every pair, so
+    each of their four combinations gets its own copy of the loop, with the flags as constants; the EOS
+    parameters are copied into a tuple (read from their array they might alias the stores); and the numpy error
+    model drops the zero-division checks (a state's NaN still reaches the detectors)."""
+    params = (eos[0], eos[1], eos[2], eos[3])
+    if water:
+        if low_mach:
+            _solve_loop(states, count, params, True, scale, True, solved)
+        else:
+            _solve_loop(states, count, params, True, scale, False, solved)
+    elif low_mach:
+        _solve_loop(states, count, params, False, scale, True, solved)
+    else:
+        _solve_loop(states, count, params, False, scale, False, solved)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _solve_loop(states, count, params, water, scale, low_mach, solved):
+    for b in range(count):
+        rL, uL, vL = states[0, b], states[1, b], states[2, b]
+        rR, uR, vR = states[3, b], states[4, b], states[5, b]
+        damping = states[7, b]
+        extra = damping / (0.5 * (rL + rR) * states[10, b]) if damping > 0.0 else 0.0
+        mass, mx, my = _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, states[8, b], states[9, b], params, water,
+                                             scale, low_mach, states[6, b], extra)
+        solved[0, b] = mass
+        solved[1, b] = mx
+        solved[2, b] = my
 
 
 @nb.njit(cache=True, parallel=True)
@@ -221,9 +309,9 @@ def rate_weights(start, index, disp, dist, gradw, V):
 
 
 @nb.njit(cache=True, parallel=True)
-def rates(active, start, signed_weight, zero_order, fields, body_force, rates_out, flux):
-    """rates.compute_rates with every pair solved ahead (pair_fluxes, both entries of each pair filled) in a
-    fixed geometry (rate_weights): Eulerian, so dV and dx are zero."""
+def rates(active, start, entry_pair, signed_weight, zero_order, fields, body_force, rates_out, flux):
+    """rates.compute_rates with every pair solved ahead (pair_fluxes over half_pairs) in a fixed geometry
+    (rate_weights): Eulerian, so dV and dx are zero."""
     prim, V, p = fields[0], fields[2], fields[3]
     dVU, dV, dx = rates_out
     has_force = body_force.size > 0
@@ -234,9 +322,10 @@ def rates(active, start, signed_weight, zero_order, fields, body_force, rates_ou
         acc2 = 0.0
         for k in range(start[i], start[i + 1]):
             weight = signed_weight[k]
-            acc0 += weight * flux[k, 0]
-            acc1 += weight * flux[k, 1]
-            acc2 += weight * flux[k, 2]
+            pair = entry_pair[k]
+            acc0 += weight * flux[0, pair]
+            acc1 += weight * flux[1, pair]
+            acc2 += weight * flux[2, pair]
         zero_x = zero_order[i, 0]
         zero_y = zero_order[i, 1]
         rho = prim[i, 0]
