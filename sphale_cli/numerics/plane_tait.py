@@ -181,6 +181,16 @@ PAIR_BLOCK = 256  # pairs gathered, then solved, together: the block's buffers s
 _STATE_ROWS = 11  # what _solve_block reads of a pair: its two midpoint states, theta's floor, damping, n, r
 
 
+@nb.njit(cache=True, inline="always")
+def _pair_midpoint(first, second, shape, ppd, p):
+    """Pair p's particles, its half displacement and quadratic terms (_taylor's d and q) and its order."""
+    i = np.int64(first[p])
+    j = np.int64(second[p])
+    d0 = shape[2, p]
+    d1 = shape[3, p]
+    return i, j, d0, d1, 0.5 * d0 * d0, d0 * d1, 0.5 * d1 * d1, min(ppd[i], ppd[j])
+
+
 @nb.njit(cache=True, parallel=True)
 def pair_fluxes(ppd, pairs, n_fluid, fields, slopes, slip, physics, flux):
     """rates.pair_fluxes over the half_pairs list: G . n of each pair into flux[:, pair] (3 x n_pairs + 1; the last
@@ -203,14 +213,7 @@ def pair_fluxes(ppd, pairs, n_fluid, fields, slopes, slip, physics, flux):
         states = np.empty((_STATE_ROWS, PAIR_BLOCK))
         solved = np.empty((3, PAIR_BLOCK))
         for p in range(lo, hi):
-            i = np.int64(first[p])
-            j = np.int64(second[p])
-            d0 = shape[2, p]
-            d1 = shape[3, p]
-            q0 = 0.5 * d0 * d0
-            q1 = d0 * d1
-            q2 = 0.5 * d1 * d1
-            order = min(ppd[i], ppd[j])
+            i, j, d0, d1, q0, q1, q2, order = _pair_midpoint(first, second, shape, ppd, p)
             b = p - lo
             states[0, b] = _taylor(prim, grad, hess, i, 0, d0, d1, q0, q1, q2, order)
             states[1, b] = _taylor(prim, grad, hess, i, 1, d0, d1, q0, q1, q2, order)
@@ -232,16 +235,9 @@ def pair_fluxes(ppd, pairs, n_fluid, fields, slopes, slip, physics, flux):
             flux[0, p] = solved[0, b]
             flux[1, p] = solved[1, b]
             flux[2, p] = solved[2, b]
-            j = np.int64(second[p])
-            if with_slip and j >= n_fluid:
-                i = np.int64(first[p])
+            if with_slip and second[p] >= n_fluid:
+                _, j, d0, d1, q0, q1, q2, order = _pair_midpoint(first, second, shape, ppd, p)
                 g = j - n_fluid
-                d0 = shape[2, p]
-                d1 = shape[3, p]
-                q0 = 0.5 * d0 * d0
-                q1 = d0 * d1
-                q2 = 0.5 * d1 * d1
-                order = min(ppd[i], ppd[j])
                 rS = _taylor(prim_slip, grad_slip, hess_slip, g, 0, -d0, -d1, q0, q1, q2, order)
                 uS = _taylor(prim_slip, grad_slip, hess_slip, g, 1, -d0, -d1, q0, q1, q2, order)
                 vS = _taylor(prim_slip, grad_slip, hess_slip, g, 2, -d0, -d1, q0, q1, q2, order)
