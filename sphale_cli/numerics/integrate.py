@@ -271,7 +271,7 @@ class Integrator:
         self._dx = np.zeros((n, physics.dim))
         fixed = self.fixed_geometry
         # G . n per neighbour entry of the fixed geometry, the generic kernels filling the lower-index side's
-        # entries; the fast path keeps one column per pair instead (plane_tait.half_pairs), so this one is made
+        # entries; the fast path keeps one row per pair instead (plane_tait.half_pairs), so this one is made
         # when a fast-path scene is switched to the generic kernels
         self._pair_flux = np.zeros((0 if fixed is None or self.plane_tait else fixed.index.size, nvar))
         self._rate_weights = self._half_pairs = self._half_pair_flux = None
@@ -280,8 +280,8 @@ class Integrator:
             self._rate_weights = plane_tait.rate_weights(fixed.start, fixed.index, fixed.disp, fixed.dist, fixed.gradw,
                                                          V_all)
             self._half_pairs = plane_tait.half_pairs(fixed.start, fixed.index, fixed.disp, fixed.dist, fixed.mate)
-            # the last column stays zero: coincident particles' entries read it
-            self._half_pair_flux = np.zeros((nvar, self._half_pairs[0].size + 1))
+            # the last row stays zero: coincident particles' entries read it
+            self._half_pair_flux = np.zeros((self._half_pairs[0].size + 1, nvar))
         self._unsolved = (np.zeros((0, nvar)), np.zeros(0, dtype=np.int64))
         # implicit residual smoothing (smoothing.py): a steady state's pseudo-time only, on a fixed geometry
         self.residual_smoothing, self.smoothing_sweeps = float(residual_smoothing), int(smoothing_sweeps)

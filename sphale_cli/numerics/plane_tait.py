@@ -6,7 +6,7 @@ memory. Here D = 2 and the primitives are (rho, u, v), so every state, slope and
 scalar it keeps in registers: the same arithmetic in the same order, so the results are
 bit-identical to the generic kernels' (tests/test_plane_tait.py), two to three times
 faster. More savings need the fixed geometry: each pair is listed once with its normal and half
-displacement (half_pairs) and solved once into its own column, which both rows read; the Riemann
+displacement (half_pairs) and solved once into its own flux row, which both particles read; the Riemann
 solves of a block of pairs run in one vectorised loop after their states are gathered; and the
 per-entry weights 2 V_j |grad W_ij| and the zero-order sums are computed once (rate_weights).
 Anything else (1D, the stiffened gas, the Lagrangian frame, MOOD's recomputation of a few
@@ -144,14 +144,14 @@ def _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, n0, n1, eos, water, scale, low
 def half_pairs(start, index, disp, dist, mate):
     """Each pair of the fixed geometry once, solved from its lower-index particle (a ghost neighbour always has
     the higher index): its two particles, its (n_x, n_y, d_x / 2, d_y / 2, r), and per neighbour entry the pair
-    whose flux that row reads; coincident particles read pair n_pairs, a column of zeros."""
+    whose flux that row reads; coincident particles read pair n_pairs, a row of zeros."""
     n = start.size - 1
     n_pairs = 0
     for i in range(n):
         for k in range(start[i], start[i + 1]):
             if index[k] > i and dist[k] > 0.0:
                 n_pairs += 1
-    # 32-bit like the neighbour index: 1.8 kB a particle at 46 neighbours, with the flux columns
+    # 32-bit like the neighbour index: 1.8 kB a particle at 46 neighbours, with the flux rows
     first = np.empty(n_pairs, dtype=np.int32)
     second = np.empty(n_pairs, dtype=np.int32)
     shape = np.empty((5, n_pairs))
@@ -193,9 +193,10 @@ def _pair_midpoint(first, second, shape, ppd, p):
 
 @nb.njit(cache=True, parallel=True)
 def pair_fluxes(ppd, pairs, n_fluid, fields, slopes, slip, physics, flux):
-    """rates.pair_fluxes over the half_pairs list: G . n of each pair into flux[:, pair] (3 x n_pairs + 1; the last
-    column stays zero); particles from n_fluid on are ghosts. Each block of pairs gathers its midpoint states first (scalar: the loads are indirect),
-    then solves them all in one loop the compiler vectorises (_solve_block)."""
+    """rates.pair_fluxes over the half_pairs list: G . n of each pair into flux[pair] (n_pairs + 1 x 3; the last
+    row stays zero); particles from n_fluid on are ghosts. Each block of pairs gathers its midpoint states
+    first (scalar: the loads are indirect), then solves them all in one loop the compiler vectorises
+    (_solve_block)."""
     first, second, shape = pairs
     prim = fields[0]
     grad, hess = slopes
@@ -232,18 +233,17 @@ def pair_fluxes(ppd, pairs, n_fluid, fields, slopes, slip, physics, flux):
         _solve_block(states, hi - lo, eos, water, scale, low_mach, solved)
         for p in range(lo, hi):
             b = p - lo
-            flux[0, p] = solved[0, b]
-            flux[1, p] = solved[1, b]
-            flux[2, p] = solved[2, b]
+            flux[p, 0] = solved[0, b]
+            flux[p, 1] = solved[1, b]
+            flux[p, 2] = solved[2, b]
             if with_slip and second[p] >= n_fluid:
                 _, j, d0, d1, q0, q1, q2, order = _pair_midpoint(first, second, shape, ppd, p)
                 g = j - n_fluid
                 rS = _taylor(prim_slip, grad_slip, hess_slip, g, 0, -d0, -d1, q0, q1, q2, order)
                 uS = _taylor(prim_slip, grad_slip, hess_slip, g, 1, -d0, -d1, q0, q1, q2, order)
                 vS = _taylor(prim_slip, grad_slip, hess_slip, g, 2, -d0, -d1, q0, q1, q2, order)
-                flux[0, p] = _local_lax_friedrichs(states[0, b], states[1, b], states[2, b], rS, uS, vS,
+                flux[p, 0] = _local_lax_friedrichs(states[0, b], states[1, b], states[2, b], rS, uS, vS,
                                                    shape[0, p], shape[1, p], eos, water, scale, False, 0.0, 0.0)[0]
-
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -319,9 +319,9 @@ def rates(active, start, entry_pair, signed_weight, zero_order, fields, body_for
         for k in range(start[i], start[i + 1]):
             weight = signed_weight[k]
             pair = entry_pair[k]
-            acc0 += weight * flux[0, pair]
-            acc1 += weight * flux[1, pair]
-            acc2 += weight * flux[2, pair]
+            acc0 += weight * flux[pair, 0]
+            acc1 += weight * flux[pair, 1]
+            acc2 += weight * flux[pair, 2]
         zero_x = zero_order[i, 0]
         zero_y = zero_order[i, 1]
         rho = prim[i, 0]
