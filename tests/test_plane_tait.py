@@ -72,3 +72,11 @@ def test_every_pair_is_listed_once_and_read_by_both_of_its_rows():
     k = np.flatnonzero(geo.index > rows)
     assert np.array_equal(shape[4], geo.dist[k])
     assert np.array_equal(shape[0], geo.disp[k, 0] / geo.dist[k])
+
+
+def test_the_slp_vectorised_kernels_leave_numba_s_setting_as_it_was():
+    from numba.core import config
+    sim = assemble(load_case("cases/ci/taylor_green_re100_dx50.toml", ["particles.spacing=0.05"]))
+    before = config.SLP_VECTORIZE
+    sim.integrator.step(sim.initial, 1e-4)  # the derivative pass and the NAD bounds, each compiled with SLP
+    assert config.SLP_VECTORIZE == before

@@ -12,13 +12,34 @@ per-entry weights 2 V_j |grad W_ij| and the zero-order sums are computed once (r
 Anything else (1D, the stiffened gas, the Lagrangian frame, MOOD's recomputation of a few
 neighbourhoods) takes the generic kernels.
 """
+import functools
+
 import numba as nb
 import numpy as np
+from numba.core import config as numba_config
 
 from .eos import tait_pressure_and_sound_speed, tait_water_pressure_and_sound_speed
 from .flux import RUSANOV_LOW_MACH
 
 
+def _compiled_with_slp(kernel):
+    """kernel, compiled (when a call compiles it) with LLVM's SLP vectoriser, which numba leaves off by default
+    since it miscompiled some code (numba PR 8852). It packs the derivative pass's 21 independent sums, and the
+    bounds' six minima and maxima, into vector instructions without reordering any of them: the same bits, the
+    derivatives in 0.7 of the time and the bounds in 0.88 (Taylor-Green dx = 1/100 and the 100 x 100 cavity,
+    two threads). test_plane_tait holds both to the generic kernels bit for bit."""
+    @functools.wraps(kernel)
+    def call(*args):
+        previous = numba_config.SLP_VECTORIZE
+        numba_config.SLP_VECTORIZE = True
+        try:
+            return kernel(*args)
+        finally:
+            numba_config.SLP_VECTORIZE = previous
+    return call
+
+
+@_compiled_with_slp
 @nb.njit(cache=True, parallel=True)
 def derivatives(start, index, grad_w, hess_w, viscous_hess_w, prim, with_viscous, n_rows):
     """MLS gradients (n_rows x 3 x 2) and Hessians (n_rows x 3 x 3) of prim = (rho, u, v) at the N particles with
@@ -337,6 +358,7 @@ def rates(active, start, entry_pair, signed_weight, zero_order, fields, body_for
         dx[i, 1] = 0.0
 
 
+@_compiled_with_slp
 @nb.njit(cache=True, parallel=True)
 def local_bounds(start, index, U):
     """mood.local_bounds for U = (rho, rho u, rho v): min and max over the particle and its neighbours."""
