@@ -232,7 +232,8 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
                         extra.update(steady_forecast_time=forecast.steady_time, steady_decay_rate=forecast.decay_rate)
                     log.record(step=step, time=t, dt=dt, fallbacks=report.fallbacks,
                                mood_iterations=report.mood_iterations, wall=wall, **extra)
-                if change is not None and change < steady_tolerance and integrator.end_preconditioning():
+                passed = change is not None and change < steady_tolerance
+                if passed and integrator.end_preconditioning():
                     # a preconditioned run can pass the test far from the steady state (30 x 30 Re 1000 at c' = 3:
                     # 7.6% of the RMS speed away, docs/schemes.md): it passes only on a window of the rates as they
                     # are, so the state it stops in is the scheme's own; the window just closed, so the next one
@@ -242,7 +243,7 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
                                message=f"change rate {change:.3g} /s < time.steady_tolerance: the steady test "
                                        "is repeated on a window of unpreconditioned steps")
                     forecast = SteadyForecast(steady_tolerance)
-                elif change is not None and change < steady_tolerance:
+                elif passed:
                     status, message = "steady", (f"steady state at t = {t:.6g} (step {step}): velocity change rate "
                                                  f"{change:.3g} /s < time.steady_tolerance = {steady_tolerance:g}")
                     log.record(step=step, time=t, event="steady", velocity_change_rate=change)

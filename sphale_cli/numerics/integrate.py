@@ -270,16 +270,17 @@ class Integrator:
         self._dV = np.zeros(n)
         self._dx = np.zeros((n, physics.dim))
         fixed = self.fixed_geometry
-        # G . n per neighbour entry of the fixed geometry, the generic kernels filling the lower-index side's
-        # entries; the fast path keeps one row per pair instead (plane_tait.half_pairs), so this one is made
-        # when a fast-path scene is switched to the generic kernels
-        self._pair_flux = np.zeros((0 if fixed is None or self.plane_tait else fixed.index.size, nvar))
-        self._rate_weights = self._half_pairs = self._half_pair_flux = None
+        # G . n per neighbour entry of a fixed geometry, the generic kernels filling the lower-index side's entries;
+        # made at their first solve (the fast path keeps one row per pair instead, plane_tait.half_pairs)
+        self._pair_flux = np.zeros((0, nvar))
+        self._rate_weights = self._half_pairs = self._entry_pair = self._half_pair_flux = None
         if self.plane_tait:
             V_all = state.V if fixed.ghosts is None else np.concatenate([state.V, state.V[fixed.ghosts.source]])
             self._rate_weights = plane_tait.rate_weights(fixed.start, fixed.index, fixed.disp, fixed.dist, fixed.gradw,
                                                          V_all)
-            self._half_pairs = plane_tait.half_pairs(fixed.start, fixed.index, fixed.disp, fixed.dist, fixed.mate)
+            first, second, shape, self._entry_pair = plane_tait.half_pairs(fixed.start, fixed.index, fixed.disp,
+                                                                           fixed.dist, fixed.mate)
+            self._half_pairs = (first, second, shape)
             # the last row stays zero: coincident particles' entries read it
             self._half_pair_flux = np.zeros((self._half_pairs[0].size + 1, nvar))
         self._unsolved = (np.zeros((0, nvar)), np.zeros(0, dtype=np.int64))
@@ -313,7 +314,7 @@ class Integrator:
                   if getattr(geo, f) is not None]
         weights = 0 if self._rate_weights is None else sum(a.nbytes for a in self._rate_weights)
         if self._half_pairs is not None:
-            weights += sum(a.nbytes for a in self._half_pairs) + self._half_pair_flux.nbytes
+            weights += sum(a.nbytes for a in self._half_pairs) + self._entry_pair.nbytes + self._half_pair_flux.nbytes
         if geo.wall_rows is not None:
             weights += sum(a.nbytes for a in vars(geo.wall_rows).values())
         if self._smoothing_neighbours is not None:
@@ -427,10 +428,9 @@ class Integrator:
             with timer(phase):
                 pairs = self._unsolved
                 if active is everyone and self.plane_tait:
-                    first, second, shape, entry_pair = self._half_pairs
-                    plane_tait.pair_fluxes(ppd, (first, second, shape), n, fields, slopes, slip, self.physics_tuple,
+                    plane_tait.pair_fluxes(ppd, self._half_pairs, n, fields, slopes, slip, self.physics_tuple,
                                            self._half_pair_flux)
-                    plane_tait.rates(active, geo.start, entry_pair, *self._rate_weights, fields,
+                    plane_tait.rates(active, geo.start, self._entry_pair, *self._rate_weights, fields,
                                      self.physics.body_force, rates, self._half_pair_flux)
                 else:
                     if active is everyone and geo.mate is not None:
