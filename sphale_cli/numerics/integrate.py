@@ -259,6 +259,8 @@ class Integrator:
         self.viscous = physics.viscosity > 0.0
         self._dVU_viscous = np.zeros((n, nvar)) if self.viscous else None
         self._no_correction = np.zeros((0, physics.dim, physics.dim))
+        # plane_tait.rates' viscous argument when the rates pass forms no viscous rows
+        self._no_viscous_rows = (np.zeros((0, 2, 3)), 0.0, np.zeros((0, nvar)))
         nprim = physics.dim + 1 + (1 if self.energy else 0)
         hess_terms = n_hessian(physics.dim) if self.with_hessian else 0
         self._no_slip_images = (np.zeros((0, nprim)), np.zeros((0, nprim, physics.dim)),
@@ -372,7 +374,8 @@ class Integrator:
             bad = self.first_inadmissible(yk)
             if bad is not None:
                 raise Instability(*bad)
-        self._wrap_periodic(yk.x)
+        if self.physics.lagrangian:  # Eulerian positions never move
+            self._wrap_periodic(yk.x)
         fallbacks = int(np.count_nonzero(order < self.top_order))
         return yk, StepReport(order, iterations, fallbacks)
 
@@ -405,7 +408,10 @@ class Integrator:
         out = ParticleState(np.empty_like(yk.x), np.empty_like(yk.V), np.empty_like(yk.VU))
         everyone = np.arange(n)
 
-        if self.viscous:
+        # on the fast path the derivative pass gives the velocity Hessian, and the rates pass forms its viscous rows
+        viscous_in_rates = (self.plane_tait and self.viscous and self.physics.viscous_operator == HESSIAN
+                            and velocity_hessian is not None)
+        if self.viscous and not viscous_in_rates:
             with timer("viscous"):
                 correction = self._no_correction
                 if self.physics.viscous_operator == HESSIAN:
@@ -430,8 +436,10 @@ class Integrator:
                 if active is everyone and self.plane_tait:
                     plane_tait.pair_fluxes(ppd, self._half_pairs, n, fields, slopes, slip, self.physics_tuple,
                                            self._half_pair_flux)
+                    viscous = ((velocity_hessian, self.physics.viscosity, self._dVU_viscous) if viscous_in_rates
+                               else self._no_viscous_rows)
                     plane_tait.rates(active, geo.start, self._entry_pair, *self._rate_weights, fields,
-                                     self.physics.body_force, rates, self._half_pair_flux)
+                                     self.physics.body_force, rates, self._half_pair_flux, viscous)
                 else:
                     if active is everyone and geo.mate is not None:
                         if self._pair_flux.shape[0] != geo.index.size:
@@ -440,7 +448,7 @@ class Integrator:
                         pairs = (self._pair_flux, geo.mate)
                     compute_rates(active, ppd, geo.as_tuple(), fields, slopes, slip, self.physics_tuple, rates,
                                   pairs)
-                if self.viscous:
+                if self.viscous and not (viscous_in_rates and active is everyone):
                     add_rows(active, self._dVU, self._dVU_viscous)
                 if self.preconditioning < 1.0:
                     precondition_rates(active, self.preconditioning, prim, self._dVU)

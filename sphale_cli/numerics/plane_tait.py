@@ -7,8 +7,10 @@ scalar it keeps in registers: the same arithmetic in the same order, so the resu
 bit-identical to the generic kernels' (tests/test_plane_tait.py), two to three times
 faster. More savings need the fixed geometry: each pair is listed once with its normal and half
 displacement (half_pairs) and solved once into its own flux row, which both particles read; the Riemann
-solves of a block of pairs run in one vectorised loop after their states are gathered; and the
-per-entry weights 2 V_j |grad W_ij| and the zero-order sums are computed once (rate_weights).
+solves of a block of pairs run in one vectorised loop after their states are gathered; the
+per-entry weights 2 V_j |grad W_ij| and the zero-order sums are computed once (rate_weights); and the rates
+pass also forms the viscous rows of the Hessian operator, from the velocity Hessian of the derivative pass, so a
+stage launches two parallel loops fewer (each launch wakes the sleeping OpenMP threads: numerics/__init__.py).
 Anything else (1D, the stiffened gas, the Lagrangian frame, MOOD's recomputation of a few
 neighbourhoods) takes the generic kernels.
 """
@@ -20,6 +22,7 @@ from numba.core import config as numba_config
 
 from .eos import tait_pressure_and_sound_speed, tait_water_pressure_and_sound_speed
 from .flux import RUSANOV_LOW_MACH
+from .viscous import hessian_force
 
 
 def _compiled_with_slp(kernel):
@@ -118,16 +121,29 @@ def derivatives(start, index, grad_w, hess_w, viscous_hess_w, prim, with_viscous
 
 
 @nb.njit(cache=True, inline="always")
-def _taylor(prim, grad, hess, i, v, d0, d1, q0, q1, q2, order):
-    value = prim[i, v]
+def _expand(value, g0, g1, h0, h1, h2, d0, d1, q0, q1, q2, order):
+    """The Taylor expansion of one primitive to the given order: value, its gradient (g) and its Hessian (h,
+    components xx, xy, yy) at the displacement d, with q = (d0^2 / 2, d0 d1, d1^2 / 2)."""
     if order >= 2:
-        value += grad[i, v, 0] * d0
-        value += grad[i, v, 1] * d1
+        value += g0 * d0
+        value += g1 * d1
     if order >= 3:
-        value += hess[i, v, 0] * q0
-        value += hess[i, v, 1] * q1
-        value += hess[i, v, 2] * q2
+        value += h0 * q0
+        value += h1 * q1
+        value += h2 * q2
     return value
+
+
+@nb.njit(cache=True, inline="always")
+def _taylor(prim, grad, hess, i, v, d0, d1, q0, q1, q2, order):
+    value, g0, g1, h0, h1, h2 = _coefficients(prim, grad, hess, i, v)
+    return _expand(value, g0, g1, h0, h1, h2, d0, d1, q0, q1, q2, order)
+
+
+@nb.njit(cache=True, inline="always")
+def _coefficients(prim, grad, hess, i, v):
+    """Primitive v of particle i with its gradient and Hessian, as _expand takes them."""
+    return prim[i, v], grad[i, v, 0], grad[i, v, 1], hess[i, v, 0], hess[i, v, 1], hess[i, v, 2]
 
 
 @nb.njit(cache=True, inline="always")
@@ -234,12 +250,23 @@ def pair_fluxes(ppd, pairs, n_fluid, fields, slopes, slip, physics, flux):
         hi = min(n_pairs, lo + PAIR_BLOCK)
         states = np.empty((_STATE_ROWS, PAIR_BLOCK))
         solved = np.empty((3, PAIR_BLOCK))
+        # the pairs of a particle follow each other (half_pairs lists them from their first particle), so its
+        # Taylor data is read once into registers, and only the second particle's is gathered per pair
+        current = -1
+        r0 = r1 = r2 = 0.0
+        gr0 = gr1 = gu0 = gu1 = gv0 = gv1 = 0.0
+        hr0 = hr1 = hr2 = hu0 = hu1 = hu2 = hv0 = hv1 = hv2 = 0.0
         for p in range(lo, hi):
             i, j, d0, d1, q0, q1, q2, order = _pair_midpoint(first, second, shape, ppd, p)
+            if i != current:
+                current = i
+                r0, gr0, gr1, hr0, hr1, hr2 = _coefficients(prim, grad, hess, i, 0)
+                r1, gu0, gu1, hu0, hu1, hu2 = _coefficients(prim, grad, hess, i, 1)
+                r2, gv0, gv1, hv0, hv1, hv2 = _coefficients(prim, grad, hess, i, 2)
             b = p - lo
-            states[0, b] = _taylor(prim, grad, hess, i, 0, d0, d1, q0, q1, q2, order)
-            states[1, b] = _taylor(prim, grad, hess, i, 1, d0, d1, q0, q1, q2, order)
-            states[2, b] = _taylor(prim, grad, hess, i, 2, d0, d1, q0, q1, q2, order)
+            states[0, b] = _expand(r0, gr0, gr1, hr0, hr1, hr2, d0, d1, q0, q1, q2, order)
+            states[1, b] = _expand(r1, gu0, gu1, hu0, hu1, hu2, d0, d1, q0, q1, q2, order)
+            states[2, b] = _expand(r2, gv0, gv1, hv0, hv1, hv2, d0, d1, q0, q1, q2, order)
             states[3, b] = _taylor(prim, grad, hess, j, 0, -d0, -d1, q0, q1, q2, order)
             states[4, b] = _taylor(prim, grad, hess, j, 1, -d0, -d1, q0, q1, q2, order)
             states[5, b] = _taylor(prim, grad, hess, j, 2, -d0, -d1, q0, q1, q2, order)
@@ -326,12 +353,16 @@ def rate_weights(start, index, disp, dist, gradw, V):
 
 
 @nb.njit(cache=True, parallel=True)
-def rates(active, start, entry_pair, signed_weight, zero_order, fields, body_force, rates_out, flux):
+def rates(active, start, entry_pair, signed_weight, zero_order, fields, body_force, rates_out, flux, viscous):
     """rates.compute_rates with every pair solved ahead (pair_fluxes over half_pairs) in a fixed geometry
-    (rate_weights): Eulerian, so dV and dx are zero."""
+    (rate_weights): Eulerian, so dV and dx are zero. viscous = (velocity Hessian, mu, rows): with a velocity
+    Hessian (the derivative pass's), also viscous.hessian_viscous_rates into rows and its addition to the rates,
+    in the same pass; with an empty one, neither."""
     prim, V, p = fields[0], fields[2], fields[3]
     dVU, dV, dx = rates_out
+    velocity_hessian, mu, viscous_rows = viscous
     has_force = body_force.size > 0
+    with_viscous = velocity_hessian.shape[0] > 0
     for m in nb.prange(active.size):
         i = active[m]
         acc0 = 0.0
@@ -353,6 +384,13 @@ def rates(active, start, entry_pair, signed_weight, zero_order, fields, body_for
         if has_force:
             dVU[i, 1] += V[i] * rho * body_force[0]
             dVU[i, 2] += V[i] * rho * body_force[1]
+        if with_viscous:
+            viscous_rows[i, 0] = 0.0
+            viscous_rows[i, 1] = V[i] * hessian_force(velocity_hessian, i, 0, 2, mu)
+            viscous_rows[i, 2] = V[i] * hessian_force(velocity_hessian, i, 1, 2, mu)
+            dVU[i, 0] += viscous_rows[i, 0]
+            dVU[i, 1] += viscous_rows[i, 1]
+            dVU[i, 2] += viscous_rows[i, 2]
         dV[i] = 0.0
         dx[i, 0] = 0.0
         dx[i, 1] = 0.0

@@ -107,6 +107,16 @@ HESSIAN = "hessian"
 OPERATORS = (PAPER, CORRECTED, HESSIAN)
 
 
+@nb.njit(cache=True, inline="always")
+def hessian_force(velocity_hessian, i, a, dim, mu):
+    """(div tau_i)_a = mu (lap u_a + d_a div u) from particle i's velocity Hessian (as hessian_viscous_rates)."""
+    force = 0.0
+    for b in range(dim):
+        force += velocity_hessian[i, a, 2 * b if dim > 1 else 0]
+        force += velocity_hessian[i, b, a + b if dim > 1 else 0]
+    return force * mu
+
+
 @nb.njit(cache=True, parallel=True)
 def hessian_viscous_rates(V, prim, grad, velocity_hessian, mu, energy, out):
     """out[i] = V_i (0, div tau_i[, div(tau . u)_i]) from the velocity gradient (grad of prim) and the
@@ -116,11 +126,7 @@ def hessian_viscous_rates(V, prim, grad, velocity_hessian, mu, energy, out):
     for i in nb.prange(n):
         power = 0.0
         for a in range(dim):
-            force = 0.0
-            for b in range(dim):
-                force += velocity_hessian[i, a, 2 * b if dim > 1 else 0]
-                force += velocity_hessian[i, b, a + b if dim > 1 else 0]
-            force *= mu
+            force = hessian_force(velocity_hessian, i, a, dim, mu)
             out[i, 1 + a] = V[i] * force
             if energy:
                 power += force * prim[i, 1 + a]
