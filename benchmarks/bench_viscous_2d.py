@@ -12,7 +12,8 @@ loaded), with the solver phases apart, for:
   100 x 100 also with the generic kernels in place of the 2D Tait fast path (numerics/plane_tait.py,
   bit-identical), to show what the fast path saves, and with low-Mach preconditioning, to show what a step of
   it costs. On the fast path the velocity Hessian of the
-  viscous term is formed in the derivative pass, so its cost sits in the mls_derivatives column.
+  viscous term is formed in the derivative pass and its rows in the rates pass, so their cost sits in the
+  mls_derivatives and fluxes columns, and the viscous column reads zero there.
 """
 from __future__ import annotations
 
