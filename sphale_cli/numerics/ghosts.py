@@ -21,6 +21,12 @@ cavity. The momentum rows keep the no-slip image, whose jump holds the wall velo
 by the chain rule (grad phi_G = s_phi R grad phi_F, Hess_G = s_phi R Hess_F R), so
 reconstruction at a wall pair needs no extra fit. Ghosts are rebuilt from the fluid
 state at every Runge-Kutta stage; their rates are never computed.
+
+The per-stage ghost loops run on one thread: a wall holds as many ghosts as the boundary has
+particles times the support's layers (1,700 on the 100 x 100 cavity), which takes less time
+than waking the sleeping OpenMP threads for a parallel loop (numerics/__init__.py): the four
+ghost updates of a cavity stage took 0.46 instead of 0.78 ms, and the ghosts grow only as the
+boundary does.
 """
 from __future__ import annotations
 
@@ -86,14 +92,14 @@ def make_ghosts(x: np.ndarray, walls: list[Wall], reach: float) -> Ghosts:
     return Ghosts(*(np.concatenate(p) for p in zip(*parts)))
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _ghost_fields(source, offset, sign, bend, prim, U, V, p, c, energy, prim_all, U_all, V_all, p_all, c_all):
     """Rows n.. of the *_all arrays: each ghost's image of its source (see extend_fields)."""
     n = prim.shape[0]
     dim = offset.shape[1]
     last = U.shape[1] - 1
     bent = bend.shape[0] > 0
-    for g in nb.prange(source.size):
+    for g in range(source.size):
         f = source[g]
         row = n + g
         for v in range(prim.shape[1]):
@@ -132,14 +138,14 @@ def extend_fields(ghosts: Ghosts, prim, U, V, p, c, energy: bool, bend: np.ndarr
     return prim_all, U_all, V_all, p_all, c_all
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _reflect_slopes(source, reflect, velocity_sign, grad, hess, grad_out, hess_out, first_row):
     """grad_out / hess_out rows first_row + g: ghost g's derivatives by the chain rule through its reflection,
     the velocity columns 1..D also times velocity_sign[g, a] (the image's sign of velocity component a)."""
     dim = reflect.shape[1]
     m = grad.shape[1]
     nh = hess.shape[2]
-    for g in nb.prange(source.size):
+    for g in range(source.size):
         f = source[g]
         row = first_row + g
         for v in range(m):
@@ -170,9 +176,9 @@ def extend_slopes(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray):
     return grad_all, hess_all
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _slip_states(source, slip_offset, reflect, prim, out):
-    for g in nb.prange(source.size):
+    for g in range(source.size):
         f = source[g]
         for v in range(prim.shape[1]):
             out[g, v] = prim[f, v]
@@ -207,11 +213,11 @@ def carried_gradients(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray) -> np.
     return out
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _carried_gradients(source, span, grad, hess, out):
     dim = span.shape[1]
     with_hessian = hess.shape[2] > 0
-    for g in nb.prange(source.size):
+    for g in range(source.size):
         f = source[g]
         for v in range(grad.shape[1]):
             if not with_hessian:
@@ -323,10 +329,10 @@ def wall_bend(ghosts: Ghosts, velocity_hessian: np.ndarray, rows: WallRows) -> n
     return out
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _wall_bend(first, second, w_first, w_second, normal_axis, span, velocity_hessian, out):
     dim = span.shape[1]
-    for g in nb.prange(first.size):
+    for g in range(first.size):
         axis = max(normal_axis[g], 0)
         half = 0.5 * span[g, axis]
         d2 = half * half if normal_axis[g] >= 0 else 0.0
@@ -343,10 +349,10 @@ def bent_slopes(ghosts: Ghosts, grad: np.ndarray, hess: np.ndarray, n: int, carr
     _bent_slopes(ghosts.source, ghosts.normal_axis, grad, hess, n, carried)
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _bent_slopes(source, normal_axis, grad, hess, n, carried):
     dim = grad.shape[2]
-    for g in nb.prange(source.size):
+    for g in range(source.size):
         if normal_axis[g] < 0:
             continue
         row = n + g
