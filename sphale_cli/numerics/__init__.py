@@ -7,9 +7,15 @@ this package's sources: any change to any numerics file starts a fresh cache.
 
 GNU OpenMP threads spin between parallel regions by default; when another process
 shares the cores (two runs, a test suite beside a run) the spinning threads starve the
-workers and a step can take ten times longer than on one thread. Passive waiting costs
-little when the machine is idle and keeps the parallel kernels at least as fast as one
-thread under contention. Set OMP_WAIT_POLICY yourself to override.
+workers and a step can take ten times longer than on one thread. Passive waiting keeps
+the parallel kernels at least as fast as one thread under contention. Its price is the
+wake-up: on the 2-core machine a parallel loop costs about 0.1 ms to launch against
+2-8 us with spinning threads, which is why the fast path fuses its per-particle passes
+and the ghost loops run serially. Measured on whole steps (Taylor-Green dx = 1/100 and the
+100 x 100 cavity, medians of 8 paired rounds), spinning (OMP_WAIT_POLICY=active) took
+0.95 and 1.02 of the passive step time on an idle machine, and a bounded spin
+(GOMP_SPINCOUNT=300000, libgomp's own default) 1.5 to 6 times longer with two runs
+sharing the cores. Set OMP_WAIT_POLICY (or GOMP_SPINCOUNT) yourself to override.
 """
 import hashlib
 import os
