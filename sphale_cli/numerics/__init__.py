@@ -10,7 +10,7 @@ shares the cores (two runs, a test suite beside a run) the spinning threads star
 workers and a step can take ten times longer than on one thread. Passive waiting keeps
 the parallel kernels at least as fast as one thread under contention. Its price is the
 wake-up: on the 2-core machine a parallel loop costs about 0.1 ms to launch against
-2-8 us with spinning threads, which is why the fast path fuses its per-particle passes
+2-8 us with spinning threads, which is why the fast path forms the viscous rows in its rates pass
 and the ghost loops run serially. Measured on whole steps (Taylor-Green dx = 1/100 and the
 100 x 100 cavity, medians of 8 paired rounds), spinning (OMP_WAIT_POLICY=active) took
 0.95 and 1.02 of the passive step time on an idle machine, and a bounded spin
