@@ -51,6 +51,19 @@ def test_the_fast_path_reproduces_the_generic_kernels_bit_for_bit(scene):
         assert fast_fallbacks > 0  # the mixed-order branches were exercised
 
 
+def test_the_rates_pass_forms_the_viscous_rows_of_the_generic_operator():
+    # MOOD's recomputation adds these rows to the neighbourhoods it solves again, so they must be the rows that
+    # viscous.hessian_viscous_rates forms, not only their sum with the fluxes
+    rows = {}
+    for fast in (True, False):
+        sim = assemble(load_case("cases/ci/taylor_green_re100_dx50.toml", ["particles.spacing=0.05"]))
+        sim.integrator.plane_tait = fast
+        sim.integrator.step(sim.initial, 1e-4)
+        rows[fast] = sim.integrator._dVU_viscous
+    assert np.any(rows[True][:, 1:] != 0.0)
+    assert np.array_equal(rows[True], rows[False])
+
+
 def test_scenes_off_the_fast_path_keep_the_generic_kernels():
     for case_file in ("cases/ci/blast_radial.toml", "cases/ci/riemann_r1_strip.toml"):
         assert not assemble(load_case(case_file)).integrator.plane_tait

@@ -24,9 +24,9 @@ state at every Runge-Kutta stage; their rates are never computed.
 
 The per-stage ghost loops run on one thread: a wall holds as many ghosts as the boundary has
 particles times the support's layers (1,700 on the 100 x 100 cavity), which takes less time
-than waking the sleeping OpenMP threads for a parallel loop (numerics/__init__.py): the four
-ghost updates of a cavity stage took 0.46 instead of 0.78 ms, and the ghosts grow only as the
-boundary does.
+than waking the sleeping OpenMP threads for a parallel loop (numerics/__init__.py): a cavity
+stage's extend_fields, slip_images, fill_ghost_slopes and carried_gradients took 0.46 instead of
+0.78 ms, and the ghosts grow only as the boundary does.
 """
 from __future__ import annotations
 
