@@ -11,9 +11,9 @@ loaded), with the solver phases apart, for:
 - the lid-driven cavity Re 100 at 50 x 50 and 100 x 100 (walls: ghost refresh included), and at
   100 x 100 also with the generic kernels in place of the 2D Tait fast path (numerics/plane_tait.py,
   bit-identical), to show what the fast path saves, and with low-Mach preconditioning, to show what a step of
-  it costs. On the fast path the velocity Hessian of the
-  viscous term is formed in the derivative pass and its rows in the rates pass, so their cost sits in the
-  mls_derivatives and fluxes columns, and the viscous column reads zero there.
+  it costs. On the fast path the Hessian viscous operator's velocity Hessian is formed in the
+  derivative pass and its rows in the rates pass, so their cost sits in the mls_derivatives and fluxes
+  columns, and the viscous column reads zero (the paper's operator, eq. 9, keeps its own pass and column).
 """
 from __future__ import annotations
 

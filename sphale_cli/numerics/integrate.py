@@ -408,18 +408,16 @@ class Integrator:
         out = ParticleState(np.empty_like(yk.x), np.empty_like(yk.V), np.empty_like(yk.VU))
         everyone = np.arange(n)
 
-        # on the fast path the derivative pass gives the velocity Hessian, and the rates pass forms its viscous rows
-        viscous_in_rates = (self.plane_tait and self.viscous and self.physics.viscous_operator == HESSIAN
-                            and velocity_hessian is not None)
+        # where the fast path's derivative pass gave the velocity Hessian, its rates pass forms the viscous rows
+        viscous_in_rates = velocity_hessian is not None
         if self.viscous and not viscous_in_rates:
             with timer("viscous"):
                 correction = self._no_correction
                 if self.physics.viscous_operator == HESSIAN:
-                    if velocity_hessian is None:
-                        velocity = np.ascontiguousarray(prim[:, 1:1 + self.physics.dim])
-                        velocity_hessian = hessians_at(everyone, geo.start, geo.index, geo.viscous_hess_w, velocity)
-                    hessian_viscous_rates(yk.V, prim, slopes[0], velocity_hessian, self.physics.viscosity,
-                                          self.energy, self._dVU_viscous)
+                    velocity = np.ascontiguousarray(prim[:, 1:1 + self.physics.dim])
+                    fitted = hessians_at(everyone, geo.start, geo.index, geo.viscous_hess_w, velocity)
+                    hessian_viscous_rates(yk.V, prim, slopes[0], fitted, self.physics.viscosity, self.energy,
+                                          self._dVU_viscous)
                 elif self.physics.viscous_operator == CORRECTED:
                     if geo is not self._corrected_for:
                         self._correction = gradient_correction(geo.start, geo.index, geo.disp, geo.dist, geo.gradw,
@@ -500,15 +498,18 @@ class Integrator:
 
     def _slopes(self, geo: Geometry, prim: np.ndarray, n: int, bend: np.ndarray | None):
         """MLS derivatives of prim (fluid rows, then the ghosts' by the chain rule), the ghosts' slip images, the
-        gradients eq. 9 reads and, on the fast path with the Hessian viscous operator, the velocity Hessians."""
+        gradients eq. 9 reads and, on the fast path with the Hessian viscous operator, the velocity Hessians (None
+        elsewhere: the viscous term forms them itself, or needs none)."""
         ghosts = geo.ghosts
         hessian_viscosity = self.viscous and self.physics.viscous_operator == HESSIAN
         velocity_hessian = None
         n_rows = prim.shape[0]
         if self.plane_tait and self.with_hessian:
-            grad, hess, velocity_hessian = plane_tait.derivatives(
+            grad, hess, formed = plane_tait.derivatives(
                 geo.start, geo.index, geo.grad_w, geo.hess_w,
                 geo.viscous_hess_w if hessian_viscosity else geo.hess_w, prim, hessian_viscosity, n_rows)
+            if hessian_viscosity:
+                velocity_hessian = formed
         else:
             grad, hess = apply_operators(geo.start, geo.index, geo.grad_w, geo.hess_w, prim, self.with_hessian,
                                          n_rows)

@@ -388,7 +388,6 @@ def rates(active, start, entry_pair, signed_weight, zero_order, fields, body_for
             viscous_rows[i, 0] = 0.0
             viscous_rows[i, 1] = V[i] * hessian_force(velocity_hessian, i, 0, 2, mu)
             viscous_rows[i, 2] = V[i] * hessian_force(velocity_hessian, i, 1, 2, mu)
-            dVU[i, 0] += viscous_rows[i, 0]
             dVU[i, 1] += viscous_rows[i, 1]
             dVU[i, 2] += viscous_rows[i, 2]
         dV[i] = 0.0
