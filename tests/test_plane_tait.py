@@ -93,3 +93,32 @@ def test_the_slp_vectorised_kernels_leave_numba_s_setting_as_it_was():
     before = config.SLP_VECTORIZE
     sim.integrator.step(sim.initial, 1e-4)  # the derivative pass and the NAD bounds, each compiled with SLP
     assert config.SLP_VECTORIZE == before
+
+
+def test_the_pair_kernel_gives_the_generic_fluxes_at_every_mix_of_orders(monkeypatch):
+    # the full evaluation has every particle at order 3 but where an MLS fit failed, and the pair kernel keeps a
+    # copy of its loop for that case: both copies must give the generic kernel's G . n, slip images included
+    from sphale_cli.numerics import plane_tait, rates
+    sim = assemble(load_case("cases/ci/cavity_re100.toml", ["particles.count=[12, 12]"]))
+    integrator = sim.integrator
+    solve = plane_tait.pair_fluxes
+    captured = {}
+
+    def keep(*args):
+        captured.setdefault("args", args)
+        return solve(*args)
+
+    monkeypatch.setattr(plane_tait, "pair_fluxes", keep)
+    integrator.step(sim.initial, 1e-4)
+    ppd, pairs, n_fluid, fields, slopes, slip, physics, flux = captured["args"]
+    assert np.all(ppd == 3) and slip[0].shape[0] > 0
+    geo = integrator.fixed_geometry
+    rows = np.repeat(np.arange(n_fluid), np.diff(geo.start))
+    solved_here = (geo.index > rows) & (geo.dist > 0.0)
+    mixed = np.random.default_rng(7).integers(1, 4, ppd.size).astype(ppd.dtype)
+    for orders in (ppd, mixed):
+        fast = np.zeros_like(flux)
+        solve(orders, pairs, n_fluid, fields, slopes, slip, physics, fast)
+        generic = np.zeros((geo.index.size, flux.shape[1]))
+        rates.pair_fluxes(orders, geo.as_tuple(), fields, slopes, slip, physics, generic)
+        assert np.array_equal(fast[integrator._entry_pair[solved_here]], generic[solved_here])

@@ -241,6 +241,45 @@ def _pair_midpoint(first, second, shape, ppd, p):
     return i, j, d0, d1, 0.5 * d0 * d0, d0 * d1, 0.5 * d1 * d1, min(ppd[i], ppd[j])
 
 
+@nb.njit(cache=True, inline="always")
+def _gather_block(first, second, shape, ppd, prim, grad, hess, lo, hi, low_mach, top_order, mach_floor,
+                  viscous_damping, n_fluid_u, third, states):
+    """The midpoint states of pairs lo..hi into states (_STATE_ROWS x PAIR_BLOCK), for _solve_block. third: every
+    particle is at order 3, a constant here (pair_fluxes calls this twice, with True and False), so its loop has
+    no branch on the order: 0.89 of the pair kernel's time."""
+    # the pairs of a particle follow each other (half_pairs lists them from their first particle), so its
+    # Taylor data is read once into registers, and only the second particle's is gathered per pair
+    current = _u(prim.shape[0])  # no particle
+    r0 = r1 = r2 = 0.0
+    gr0 = gr1 = gu0 = gu1 = gv0 = gv1 = 0.0
+    hr0 = hr1 = hr2 = hu0 = hu1 = hu2 = hv0 = hv1 = hv2 = 0.0
+    for pair in range(lo, hi):
+        p = _u(pair)
+        i, j, d0, d1, q0, q1, q2, order = _pair_midpoint(first, second, shape, ppd, p)
+        if third:
+            order = 3
+        if i != current:
+            current = i
+            r0, gr0, gr1, hr0, hr1, hr2 = _coefficients(prim, grad, hess, i, 0)
+            r1, gu0, gu1, hu0, hu1, hu2 = _coefficients(prim, grad, hess, i, 1)
+            r2, gv0, gv1, hv0, hv1, hv2 = _coefficients(prim, grad, hess, i, 2)
+        b = _u(pair - lo)
+        states[0, b] = _expand(r0, gr0, gr1, hr0, hr1, hr2, d0, d1, q0, q1, q2, order)
+        states[1, b] = _expand(r1, gu0, gu1, hu0, hu1, hu2, d0, d1, q0, q1, q2, order)
+        states[2, b] = _expand(r2, gv0, gv1, hv0, hv1, hv2, d0, d1, q0, q1, q2, order)
+        states[3, b] = _taylor(prim, grad, hess, j, 0, -d0, -d1, q0, q1, q2, order)
+        states[4, b] = _taylor(prim, grad, hess, j, 1, -d0, -d1, q0, q1, q2, order)
+        states[5, b] = _taylor(prim, grad, hess, j, 2, -d0, -d1, q0, q1, q2, order)
+        # the low-Mach dissipation on pairs both of whose particles keep the top order; elsewhere theta = 1 and
+        # no damping, which is the full Rusanov speed (min(S, max|u.n| + max c) = S)
+        reduced = low_mach and order >= top_order and order >= 3 and j < n_fluid_u
+        states[6, b] = mach_floor if reduced else 1.0
+        states[7, b] = viscous_damping if reduced else 0.0
+        states[8, b] = shape[0, p]
+        states[9, b] = shape[1, p]
+        states[10, b] = shape[4, p]
+
+
 @nb.njit(cache=True, parallel=True)
 def pair_fluxes(ppd, pairs, n_fluid, fields, slopes, slip, physics, flux):
     """rates.pair_fluxes over the half_pairs list: G . n of each pair into flux[pair] (n_pairs + 1 x 3; the last
@@ -256,6 +295,12 @@ def pair_fluxes(ppd, pairs, n_fluid, fields, slopes, slip, physics, flux):
     mach_floor, top_order, viscous_damping = physics[5], physics[6], physics[7]
     n_pairs = first.size
     n_fluid_u = _u(n_fluid)
+    # a serial loop (parfors would make np.min a parallel region of its own, with its own thread wake-up)
+    all_third = True
+    for i in range(ppd.size):
+        if ppd[i] != 3:
+            all_third = False
+            break
     with_slip = prim_slip.shape[0] > 0
     water = eos[2] == 7.0
     scale = eos[0] * eos[1] * eos[1] / eos[2]
@@ -264,35 +309,12 @@ def pair_fluxes(ppd, pairs, n_fluid, fields, slopes, slip, physics, flux):
         hi = min(n_pairs, lo + PAIR_BLOCK)
         states = np.empty((_STATE_ROWS, PAIR_BLOCK))
         solved = np.empty((3, PAIR_BLOCK))
-        # the pairs of a particle follow each other (half_pairs lists them from their first particle), so its
-        # Taylor data is read once into registers, and only the second particle's is gathered per pair
-        current = _u(n_pairs)  # no particle
-        r0 = r1 = r2 = 0.0
-        gr0 = gr1 = gu0 = gu1 = gv0 = gv1 = 0.0
-        hr0 = hr1 = hr2 = hu0 = hu1 = hu2 = hv0 = hv1 = hv2 = 0.0
-        for pair in range(lo, hi):
-            p = _u(pair)
-            i, j, d0, d1, q0, q1, q2, order = _pair_midpoint(first, second, shape, ppd, p)
-            if i != current:
-                current = i
-                r0, gr0, gr1, hr0, hr1, hr2 = _coefficients(prim, grad, hess, i, 0)
-                r1, gu0, gu1, hu0, hu1, hu2 = _coefficients(prim, grad, hess, i, 1)
-                r2, gv0, gv1, hv0, hv1, hv2 = _coefficients(prim, grad, hess, i, 2)
-            b = _u(pair - lo)
-            states[0, b] = _expand(r0, gr0, gr1, hr0, hr1, hr2, d0, d1, q0, q1, q2, order)
-            states[1, b] = _expand(r1, gu0, gu1, hu0, hu1, hu2, d0, d1, q0, q1, q2, order)
-            states[2, b] = _expand(r2, gv0, gv1, hv0, hv1, hv2, d0, d1, q0, q1, q2, order)
-            states[3, b] = _taylor(prim, grad, hess, j, 0, -d0, -d1, q0, q1, q2, order)
-            states[4, b] = _taylor(prim, grad, hess, j, 1, -d0, -d1, q0, q1, q2, order)
-            states[5, b] = _taylor(prim, grad, hess, j, 2, -d0, -d1, q0, q1, q2, order)
-            # the low-Mach dissipation on pairs both of whose particles keep the top order; elsewhere theta = 1 and
-            # no damping, which is the full Rusanov speed (min(S, max|u.n| + max c) = S)
-            reduced = low_mach and order >= top_order and order >= 3 and j < n_fluid_u
-            states[6, b] = mach_floor if reduced else 1.0
-            states[7, b] = viscous_damping if reduced else 0.0
-            states[8, b] = shape[0, p]
-            states[9, b] = shape[1, p]
-            states[10, b] = shape[4, p]
+        if all_third:
+            _gather_block(first, second, shape, ppd, prim, grad, hess, lo, hi, low_mach, top_order, mach_floor,
+                          viscous_damping, n_fluid_u, True, states)
+        else:
+            _gather_block(first, second, shape, ppd, prim, grad, hess, lo, hi, low_mach, top_order, mach_floor,
+                          viscous_damping, n_fluid_u, False, states)
         _solve_block(states, hi - lo, eos, water, scale, low_mach, solved)
         for pair in range(lo, hi):
             p = _u(pair)
