@@ -83,6 +83,27 @@ def test_r2_needs_mood(tmp_path):
     assert all(np.all(np.isfinite(v)) for v in final.fields.values())
 
 
+def test_with_mood_on_an_inadmissible_order_one_update_stops_the_step_as_a_full_check_would():
+    """MOOD's PAD vouches for every particle it could still lower, so after a stage only those at order 1 are
+    checked for admissibility: five times the stable step breaks R2 at order 1, and the report names the
+    particle and reason a check of every particle names."""
+    from sphale_cli.numerics.integrate import Instability
+    case = load_case("cases/riemann_r2.toml")
+    reports = []
+    for check_all in (False, True):
+        sim = assemble(case)
+        integrator, initial = sim.integrator, sim.initial
+        if check_all:
+            check = integrator.first_inadmissible
+            integrator.first_inadmissible = lambda state, vouched=None: check(state)
+        dt = 5.0 * integrator.stable_dt(initial, case.time.cfl, case.time.viscous_cfl)
+        with pytest.raises(Instability) as caught:
+            integrator.step(initial, dt)
+        reports.append((caught.value.particle, caught.value.reason))
+    assert reports[0] == reports[1]
+    assert "p + pc" in reports[0][1]
+
+
 def test_runs_are_admissible_and_logged(reports):
     for (problem, frame, order), (result, report) in reports.items():
         summary = result.summary

@@ -18,7 +18,8 @@ from .eos import STIFFENED, TAIT
 from .ghosts import (Ghosts, Wall, WallRows, bent_slopes, carried_gradients, extend_fields, fill_ghost_slopes,
                      make_ghosts, own_curvature_rows, slip_images, wall_bend, wall_rows)
 from .mls import apply_operators, build_operators, hessians_at, n_hessian
-from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, keep_unsmooth, local_bounds, neighbourhood
+from .mood import (PAD_OK, PAD_REASONS, detect, first_inadmissible, first_inadmissible_among, keep_unsmooth,
+                   local_bounds, neighbourhood)
 from .neighbours import find_neighbours
 from .pairs import pair_kernels, reverse_entries, scaled_kernels
 from .preconditioning import precondition_rates, wave_speed
@@ -261,6 +262,8 @@ class Integrator:
         self._no_correction = np.zeros((0, physics.dim, physics.dim))
         # plane_tait.rates' viscous argument when the rates pass forms no viscous rows
         self._no_viscous_rows = (np.zeros((0, 2, 3)), 0.0, np.zeros((0, nvar)))
+        # and its update argument when the rates pass makes no update
+        self._no_update = (0.0, 0.0, 0.0, np.zeros((0, nvar)), np.zeros((0, nvar)), np.zeros((0, nvar)))
         nprim = physics.dim + 1 + (1 if self.energy else 0)
         hess_terms = n_hessian(physics.dim) if self.with_hessian else 0
         self._no_slip_images = (np.zeros((0, nprim)), np.zeros((0, nprim, physics.dim)),
@@ -356,9 +359,18 @@ class Integrator:
         self.preconditioning = 1.0
         return was
 
-    def first_inadmissible(self, state: ParticleState) -> tuple[int, str] | None:
-        """(particle, reason) of the first particle whose state the EOS does not admit, None if all are."""
-        particle, code = first_inadmissible(state.VU, state.V, state.x, self.physics.eos_kind, self.physics.eos)
+    def first_inadmissible(self, state: ParticleState, vouched: np.ndarray | None = None) -> tuple[int, str] | None:
+        """(particle, reason) of the first particle whose state the EOS does not admit, None if all are.
+        vouched: the stage's orders when MOOD's PAD has checked every particle above the lowest order (see
+        _stage), so that only those at the lowest order are checked here."""
+        eos_kind, eos = self.physics.eos_kind, self.physics.eos
+        if vouched is None:
+            particle, code = first_inadmissible(state.VU, state.V, state.x, eos_kind, eos)
+        else:
+            unchecked = np.flatnonzero(vouched <= self.lowest_order)
+            if unchecked.size == 0:
+                return None
+            particle, code = first_inadmissible_among(unchecked, state.VU, state.V, state.x, eos_kind, eos)
         return None if code == PAD_OK else (int(particle), PAD_REASONS[code])
 
     def step(self, state: ParticleState, dt: float) -> tuple[ParticleState, StepReport]:
@@ -366,12 +378,15 @@ class Integrator:
         yk = state
         order = np.full(state.V.size, self.top_order, dtype=np.int8)
         iterations = 0
+        pad_vouches = self.mood.enabled and self.mood.pad and self.top_order > self.lowest_order
         for a0, a1, fraction in self.stages:
             yk, ppd, extra = self._stage(y0, yk, fraction * dt, a0, a1)
             np.minimum(order, ppd, out=order)
             iterations += extra
-            # MOOD cannot repair an inadmissible order-1 update (or MOOD is off): stop before it spreads
-            bad = self.first_inadmissible(yk)
+            # MOOD cannot repair an inadmissible order-1 update (or MOOD is off): stop before it spreads. MOOD's
+            # PAD has checked the final state of every particle it could still lower (each recomputed particle is
+            # checked again), so with it on only those at the lowest order are left to check
+            bad = self.first_inadmissible(yk, ppd if pad_vouches else None)
             if bad is not None:
                 raise Instability(*bad)
         if self.physics.lagrangian:  # Eulerian positions never move
@@ -428,6 +443,10 @@ class Integrator:
                     viscous_rates(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, V_all, prim, viscous_grad,
                                   self.physics.viscosity, self.energy, correction, self._dVU_viscous)
 
+        # the fast rates pass also updates VU when nothing changes the rates after it (Eulerian: x and V stay)
+        update_in_rates = (self.plane_tait and (viscous_in_rates or not self.viscous) and self.preconditioning == 1.0
+                           and self.residual_smoothing == 0.0)
+
         def evaluate(active, phase):
             with timer(phase):
                 pairs = self._unsolved
@@ -436,8 +455,9 @@ class Integrator:
                                            self._half_pair_flux)
                     viscous = ((velocity_hessian, self.physics.viscosity, self._dVU_viscous) if viscous_in_rates
                                else self._no_viscous_rows)
+                    update = ((a0, a1, stage_dt, y0.VU, yk.VU, out.VU) if update_in_rates else self._no_update)
                     plane_tait.rates(active, geo.start, self._entry_pair, *self._rate_weights, fields,
-                                     self.physics.body_force, rates, self._half_pair_flux, viscous)
+                                     self.physics.body_force, rates, self._half_pair_flux, viscous, update)
                 else:
                     if active is everyone and geo.mate is not None:
                         if self._pair_flux.shape[0] != geo.index.size:
@@ -453,8 +473,12 @@ class Integrator:
                 if self.residual_smoothing > 0.0 and active is everyone:
                     smooth_rates(self._smoothing_neighbours, yk.V, self.residual_smoothing, self.smoothing_sweeps,
                                  self._dVU, self._smoothing_work)
-                _combine(active, a0, a1, stage_dt, self.physics.lagrangian, y0.x, y0.V, y0.VU, yk.x, yk.V, yk.VU,
-                         self._dx, self._dV, self._dVU, out.x, out.V, out.VU)
+                if active is everyone and update_in_rates:
+                    out.x[:] = y0.x
+                    out.V[:] = y0.V
+                else:
+                    _combine(active, a0, a1, stage_dt, self.physics.lagrangian, y0.x, y0.V, y0.VU, yk.x, yk.V,
+                             yk.VU, self._dx, self._dV, self._dVU, out.x, out.V, out.VU)
 
         evaluate(everyone, "fluxes")
         extra = 0

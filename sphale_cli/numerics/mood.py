@@ -80,6 +80,16 @@ def first_inadmissible(VU, V, x, eos_kind, eos):
     return -1, PAD_OK
 
 
+@nb.njit(cache=True)
+def first_inadmissible_among(particles, VU, V, x, eos_kind, eos):
+    """first_inadmissible over the given particles (ascending) only: serial, for the few PAD has not vouched for."""
+    for i in particles:
+        code = admissibility(i, VU, V, x, eos_kind, eos)
+        if code != PAD_OK:
+            return i, code
+    return -1, PAD_OK
+
+
 @nb.njit(cache=True, parallel=True)
 def detect(candidates, ppd, lowest, VU, V, x, lower, upper, delta_abs, delta_rel, source_shift, use_pad, use_nad,
            eos_kind, eos):

@@ -391,16 +391,21 @@ def rate_weights(start, index, disp, dist, gradw, V):
 
 
 @nb.njit(cache=True, parallel=True)
-def rates(active, start, entry_pair, signed_weight, zero_order, fields, body_force, rates_out, flux, viscous):
+def rates(active, start, entry_pair, signed_weight, zero_order, fields, body_force, rates_out, flux, viscous,
+          update):
     """rates.compute_rates with every pair solved ahead (pair_fluxes over half_pairs) in a fixed geometry
     (rate_weights): Eulerian, so dV and dx are zero. viscous = (velocity Hessian, mu, rows): with a velocity
     Hessian (the derivative pass's), also viscous.hessian_viscous_rates into rows and its addition to the rates,
-    in the same pass; with an empty one, neither."""
+    in the same pass; with an empty one, neither. update = (a0, a1, dt, VU0, VUk, VU_out): with a VU_out, also
+    the stage's update of VU as integrate._combine forms it (for when nothing changes the rates after this
+    pass), which saves that parallel loop; with an empty one, no update."""
     prim, V, p = fields[0], fields[2], fields[3]
     dVU, dV, dx = rates_out
     velocity_hessian, mu, viscous_rows = viscous
+    a0, a1, dt, VU0, VUk, VU_out = update
     has_force = body_force.size > 0
     with_viscous = velocity_hessian.shape[0] > 0
+    with_update = VU_out.shape[0] > 0
     for m in nb.prange(active.size):
         i = _u(active[m])
         acc0 = 0.0
@@ -432,6 +437,9 @@ def rates(active, start, entry_pair, signed_weight, zero_order, fields, body_for
         dV[i] = 0.0
         dx[i, 0] = 0.0
         dx[i, 1] = 0.0
+        if with_update:
+            for v in range(3):
+                VU_out[i, v] = a0 * VU0[i, v] + a1 * (VUk[i, v] + dt * dVU[i, v])
 
 
 @_compiled_with_slp
