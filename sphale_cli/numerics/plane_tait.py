@@ -9,9 +9,10 @@ faster. More savings need the fixed geometry: each pair is listed once with its 
 displacement (half_pairs) and solved once into its own flux row, which both particles read; the Riemann
 solves of a block of pairs run in one vectorised loop after their states are gathered; the
 per-entry weights 2 V_j |grad W_ij| and the zero-order sums are computed once (rate_weights); and the rates
-pass also forms the viscous rows of the Hessian operator, from the velocity Hessian of the derivative pass, so a
-stage launches two parallel loops fewer (each launch wakes the sleeping OpenMP threads: numerics/__init__.py).
-Anything else (1D, the stiffened gas, the Lagrangian frame, MOOD's recomputation of a few
+pass also forms the viscous rows of the Hessian operator, from the velocity Hessian of the derivative pass, and
+the stage's update of VU, so a stage launches three parallel loops fewer (each launch wakes the sleeping OpenMP
+threads: numerics/__init__.py). The loops index unsigned (_u), which spares every access numba's test for a
+negative index. Anything else (1D, the stiffened gas, the Lagrangian frame, MOOD's recomputation of a few
 neighbourhoods) takes the generic kernels.
 """
 import functools
