@@ -359,15 +359,15 @@ class Integrator:
         self.preconditioning = 1.0
         return was
 
-    def first_inadmissible(self, state: ParticleState, vouched: np.ndarray | None = None) -> tuple[int, str] | None:
+    def first_inadmissible(self, state: ParticleState, orders: np.ndarray | None = None) -> tuple[int, str] | None:
         """(particle, reason) of the first particle whose state the EOS does not admit, None if all are.
-        vouched: the stage's orders when MOOD's PAD has checked every particle above the lowest order (see
-        _stage), so that only those at the lowest order are checked here."""
+        orders: the stage's orders, given when MOOD's PAD has checked every particle above the lowest order
+        (see step), so that only those at the lowest order are checked here."""
         eos_kind, eos = self.physics.eos_kind, self.physics.eos
-        if vouched is None:
+        if orders is None:
             particle, code = first_inadmissible(state.VU, state.V, state.x, eos_kind, eos)
         else:
-            unchecked = np.flatnonzero(vouched <= self.lowest_order)
+            unchecked = np.flatnonzero(orders <= self.lowest_order)
             if unchecked.size == 0:
                 return None
             particle, code = first_inadmissible_among(unchecked, state.VU, state.V, state.x, eos_kind, eos)
