@@ -95,7 +95,7 @@ def test_with_mood_on_an_inadmissible_order_one_update_stops_the_step_as_a_full_
         integrator, initial = sim.integrator, sim.initial
         if check_all:
             check = integrator.first_inadmissible
-            integrator.first_inadmissible = lambda state, orders=None: check(state)
+            integrator.first_inadmissible = lambda state, particles=None: check(state)
         dt = 5.0 * integrator.stable_dt(initial, case.time.cfl, case.time.viscous_cfl)
         with pytest.raises(Instability) as caught:
             integrator.step(initial, dt)

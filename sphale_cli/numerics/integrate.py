@@ -18,8 +18,7 @@ from .eos import STIFFENED, TAIT
 from .ghosts import (Ghosts, Wall, WallRows, bent_slopes, carried_gradients, extend_fields, fill_ghost_slopes,
                      make_ghosts, own_curvature_rows, slip_images, wall_bend, wall_rows)
 from .mls import apply_operators, build_operators, hessians_at, n_hessian
-from .mood import (PAD_OK, PAD_REASONS, detect, first_inadmissible, first_inadmissible_among, keep_unsmooth,
-                   local_bounds, neighbourhood)
+from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, keep_unsmooth, local_bounds, neighbourhood
 from .neighbours import find_neighbours
 from .pairs import pair_kernels, reverse_entries, scaled_kernels
 from .preconditioning import precondition_rates, wave_speed
@@ -359,18 +358,15 @@ class Integrator:
         self.preconditioning = 1.0
         return was
 
-    def first_inadmissible(self, state: ParticleState, orders: np.ndarray | None = None) -> tuple[int, str] | None:
-        """(particle, reason) of the first particle whose state the EOS does not admit, None if all are.
-        orders: the stage's orders, given when MOOD's PAD has checked every particle above the lowest order
-        (see step), so that only those at the lowest order are checked here."""
-        eos_kind, eos = self.physics.eos_kind, self.physics.eos
-        if orders is None:
-            particle, code = first_inadmissible(state.VU, state.V, state.x, eos_kind, eos)
-        else:
-            unchecked = np.flatnonzero(orders <= self.lowest_order)
-            if unchecked.size == 0:
-                return None
-            particle, code = first_inadmissible_among(unchecked, state.VU, state.V, state.x, eos_kind, eos)
+    def first_inadmissible(self, state: ParticleState, particles: np.ndarray | None = None) -> tuple[int, str] | None:
+        """(particle, reason) of the first particle whose state the EOS does not admit, None if all are; among the
+        given particles (ascending) only, when MOOD's PAD has vouched for the others (_stage)."""
+        if particles is None:
+            particles = np.arange(state.V.size)
+        if particles.size == 0:
+            return None
+        particle, code = first_inadmissible(particles, state.VU, state.V, state.x, self.physics.eos_kind,
+                                            self.physics.eos)
         return None if code == PAD_OK else (int(particle), PAD_REASONS[code])
 
     def step(self, state: ParticleState, dt: float) -> tuple[ParticleState, StepReport]:
@@ -378,15 +374,12 @@ class Integrator:
         yk = state
         order = np.full(state.V.size, self.top_order, dtype=np.int8)
         iterations = 0
-        pad_vouches = self.mood.enabled and self.mood.pad and self.top_order > self.lowest_order
         for a0, a1, fraction in self.stages:
-            yk, ppd, extra = self._stage(y0, yk, fraction * dt, a0, a1)
+            yk, ppd, extra, unchecked = self._stage(y0, yk, fraction * dt, a0, a1)
             np.minimum(order, ppd, out=order)
             iterations += extra
-            # MOOD cannot repair an inadmissible order-1 update (or MOOD is off): stop before it spreads. MOOD's
-            # PAD has checked the final state of every particle it could still lower (each recomputed particle is
-            # checked again), so with it on only those at the lowest order are left to check
-            bad = self.first_inadmissible(yk, ppd if pad_vouches else None)
+            # MOOD cannot repair an inadmissible order-1 update (or MOOD is off): stop before it spreads
+            bad = self.first_inadmissible(yk, unchecked)
             if bad is not None:
                 raise Instability(*bad)
         if self.physics.lagrangian:  # Eulerian positions never move
@@ -395,7 +388,8 @@ class Integrator:
         return yk, StepReport(order, iterations, fallbacks)
 
     def _stage(self, y0: ParticleState, yk: ParticleState, stage_dt: float, a0: float, a1: float):
-        """a0 y0 + a1 (yk + stage_dt L(yk)), with MOOD's loop; stage_dt is the stage's fraction of the step."""
+        """a0 y0 + a1 (yk + stage_dt L(yk)), with MOOD's loop; stage_dt is the stage's fraction of the step. Also
+        returns the particles whose admissibility MOOD's PAD left unchecked (None: all of them)."""
         timer = self.timer
         geo = self.geometry(yk)
         n = yk.V.size
@@ -482,6 +476,7 @@ class Integrator:
 
         evaluate(everyone, "fluxes")
         extra = 0
+        unchecked = None
         mood = self.mood
         if mood.enabled and self.top_order > self.lowest_order:
             with timer("mood_detect"):
@@ -518,7 +513,11 @@ class Integrator:
                     check = neighbourhood(flagged, geo.start, geo.index, n)
                 evaluate(check, "mood_recompute")
                 extra += 1
-        return out, ppd[:n], extra
+            if mood.pad:
+                # the PAD has checked the final state of every particle it could still lower (a recomputed one
+                # again), so only those at the lowest order are left
+                unchecked = np.flatnonzero(ppd[:n] <= self.lowest_order)
+        return out, ppd[:n], extra, unchecked
 
     def _slopes(self, geo: Geometry, prim: np.ndarray, n: int, bend: np.ndarray | None):
         """MLS derivatives of prim (fluid rows, then the ghosts' by the chain rule), the ghosts' slip images, the

@@ -69,24 +69,14 @@ def admissibility(i, VU, V, x, eos_kind, eos):
 
 
 @nb.njit(cache=True, parallel=True)
-def first_inadmissible(VU, V, x, eos_kind, eos):
-    """(particle, PAD code) of the first inadmissible particle, or (-1, PAD_OK)."""
-    codes = np.empty(V.size, dtype=np.int64)
-    for i in nb.prange(V.size):
-        codes[i] = admissibility(i, VU, V, x, eos_kind, eos)
-    for i in range(V.size):
-        if codes[i] != PAD_OK:
-            return i, codes[i]
-    return -1, PAD_OK
-
-
-@nb.njit(cache=True)
-def first_inadmissible_among(particles, VU, V, x, eos_kind, eos):
-    """first_inadmissible over the given particles (ascending) only: serial, for the few PAD has not vouched for."""
-    for i in particles:
-        code = admissibility(i, VU, V, x, eos_kind, eos)
-        if code != PAD_OK:
-            return i, code
+def first_inadmissible(particles, VU, V, x, eos_kind, eos):
+    """(particle, PAD code) of the first inadmissible particle among particles (ascending), or (-1, PAD_OK)."""
+    codes = np.empty(particles.size, dtype=np.int64)
+    for a in nb.prange(particles.size):
+        codes[a] = admissibility(particles[a], VU, V, x, eos_kind, eos)
+    for a in range(particles.size):
+        if codes[a] != PAD_OK:
+            return particles[a], codes[a]
     return -1, PAD_OK
 
 
