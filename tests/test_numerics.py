@@ -20,7 +20,8 @@ from sphale_cli.numerics.eos import (STIFFENED, TAIT, stiffened_energy, stiffene
                                      stiffened_sound_speed, tait_density, tait_pressure,
                                      tait_pressure_and_sound_speed, tait_sound_speed)
 from sphale_cli.numerics.flux import rusanov
-from sphale_cli.numerics.integrate import SSPRK3, SSPRK43, Domain, Integrator, Mood, ParticleState, Physics
+from sphale_cli.numerics.integrate import (SSPRK3, SSPRK43, Domain, Integrator, Mood, ParticleState, Physics,
+                                          _stable_dt)
 from sphale_cli.numerics.kernels import kernel_derivative, kernel_value
 from sphale_cli.numerics.mls import apply_operators, build_operators
 from sphale_cli.numerics.mood import (PAD_DENSITY, PAD_NOT_FINITE, PAD_OK, PAD_PRESSURE,
@@ -738,6 +739,23 @@ def test_detect_only_candidates():
     U[:, 0] = [5000.0, 5000.0, 5000.0]
     got = run_detect(U * V[:, None], V, U_rk, [3, 3, 3], [1e-3, 1e-3], 1e-3, candidates=np.array([2]))
     assert got == {2}, f"flagged {got}, expected only the candidate 2"
+
+
+@pytest.mark.parametrize("lagrangian", [False, True])
+def test_the_stable_step_is_the_smallest_particle_step_and_nan_if_any_is_nan(lagrangian):
+    # the same IEEE operations in numpy, and a minimum is exact in any order: equal bit for bit
+    rng = np.random.default_rng(7)
+    n = 5000
+    h = rng.uniform(0.01, 0.02, n)
+    c = rng.uniform(9.0, 11.0, n)
+    prim = np.column_stack([rng.uniform(0.9, 1.1, n), rng.normal(0.0, 1.0, n), rng.normal(0.0, 1.0, n)])
+    cfl, viscous_cfl, mu = 0.4, 0.125, 0.01
+    speed = c if lagrangian else c + np.sqrt(prim[:, 1] * prim[:, 1] + prim[:, 2] * prim[:, 2])
+    expected = np.minimum(cfl * h / speed, viscous_cfl * h * h * prim[:, 0] / mu).min()
+    assert _stable_dt(h, c, prim, 2, lagrangian, mu, cfl, viscous_cfl, 1.0) == expected
+    # a NaN sound speed must reach the driver's check of the step, not vanish in the minimum
+    c[1234] = np.nan
+    assert np.isnan(_stable_dt(h, c, prim, 2, lagrangian, mu, cfl, viscous_cfl, 1.0))
 
 
 def test_pad_tait():

@@ -211,9 +211,12 @@ def _lower_orders(flagged, ppd, next_order):
 
 @nb.njit(cache=True, parallel=True)
 def _stable_dt(h, c, prim, dim, lagrangian, viscosity, cfl, viscous_cfl, preconditioning):
-    """preconditioning: beta of the continuity rate (preconditioning.py), 1 for none (the speed is then c + |u|)."""
+    """preconditioning: beta of the continuity rate (preconditioning.py), 1 for none (the speed is then c + |u|).
+    NaN if any particle's step is NaN, so that the driver's check of the step sees it: in a parallel kernel an
+    array's min() drops NaNs (numba's parallel reduction), so the minimum is this loop's own, with a count beside it."""
     n = h.size
-    best = np.empty(n)
+    best = np.inf
+    not_a_number = 0
     for i in nb.prange(n):
         speed = c[i]
         if not lagrangian:
@@ -224,8 +227,10 @@ def _stable_dt(h, c, prim, dim, lagrangian, viscosity, cfl, viscous_cfl, precond
         dt = cfl * h[i] / speed
         if viscosity > 0.0:
             dt = min(dt, viscous_cfl * h[i] * h[i] * prim[i, 0] / viscosity)
-        best[i] = dt
-    return best.min()
+        best = min(best, dt)
+        if dt != dt:
+            not_a_number += 1
+    return np.nan if not_a_number else best
 
 
 class Integrator:
