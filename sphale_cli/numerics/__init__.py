@@ -15,7 +15,14 @@ and the ghost loops run serially. Measured on whole steps (Taylor-Green dx = 1/1
 100 x 100 cavity, medians of 8 paired rounds), spinning (OMP_WAIT_POLICY=active) took
 0.95 and 1.02 of the passive step time on an idle machine, and a bounded spin
 (GOMP_SPINCOUNT=300000, libgomp's own default) 1.5 to 6 times longer with two runs
-sharing the cores. Set OMP_WAIT_POLICY (or GOMP_SPINCOUNT) yourself to override.
+sharing the cores. Set OMP_WAIT_POLICY (or GOMP_SPINCOUNT) yourself to override. A bounded spin
+of 1,000 or 10,000 spins did no better: 0.95 to 1.01 of the step idle at 10,000 particles (down
+to 0.73 at 2,500), but 1.08 to 3.5 times longer with two runs sharing the cores.
+
+Inside a parallel kernel numba turns whole-array operations (np.zeros, np.ones, a.min(), array
+arithmetic) into parallel loops of their own, each with that wake-up, and its parallel min() drops
+NaNs. So the per-stage kernels clear their outputs and take their minima inside their
+own loops, or in a plain serial loop.
 """
 import hashlib
 import os

@@ -212,8 +212,9 @@ def _lower_orders(flagged, ppd, next_order):
 @nb.njit(cache=True, parallel=True)
 def _stable_dt(h, c, prim, dim, lagrangian, viscosity, cfl, viscous_cfl, preconditioning):
     """preconditioning: beta of the continuity rate (preconditioning.py), 1 for none (the speed is then c + |u|).
-    NaN if any particle's step is NaN, so that the driver's check of the step sees it. In a parallel kernel numba's
-    min() of an array drops NaNs, so the minimum is this loop's own reduction, with a count of NaNs beside it."""
+    NaN if any particle's step is NaN, so that the driver's check of the step sees it: the minimum is this loop's
+    own reduction, with a count of NaNs beside it, since an array's min() here would drop them
+    (numerics/__init__.py)."""
     n = h.size
     best = np.inf
     not_a_number = 0

@@ -90,9 +90,8 @@ def detect(candidates, ppd, lowest, VU, V, x, lower, upper, delta_abs, delta_rel
     fluid that a body force accelerates everywhere at once.
     """
     m = candidates.size
-    # cleared in the loop: np.zeros would be a parallel loop of its own, with its own thread wake-up
-    # (numerics/__init__.py); cleared here, the kernel takes 0.75 of its former time at 10,000 particles, 0.61 at
-    # 2,500
+    # cleared in the loop, not by np.zeros (numerics/__init__.py): 0.75 of the kernel's former time at 10,000
+    # particles, 0.61 at 2,500
     flag = np.empty(m, dtype=np.bool_)
     nvar = VU.shape[1]
     for a in nb.prange(m):

@@ -296,7 +296,7 @@ def pair_fluxes(ppd, pairs, n_fluid, fields, slopes, slip, physics, flux):
     mach_floor, top_order, viscous_damping = physics[5], physics[6], physics[7]
     n_pairs = first.size
     n_fluid_u = _u(n_fluid)
-    # a serial loop (parfors would make np.min a parallel region of its own, with its own thread wake-up)
+    # a serial loop, not np.min (numerics/__init__.py)
     all_third = True
     for i in range(ppd.size):
         if ppd[i] != 3:
