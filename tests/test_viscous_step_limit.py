@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 
 from sphale_cli.assemble import assemble
-from sphale_cli.case import load_case
+from sphale_cli.case import case_from_toml, load_case
 from sphale_cli.numerics.integrate import SSPRK3, SSPRK43, real_axis_limit
-from sphale_cli.numerics.viscous import viscous_spectral_radius
+from sphale_cli.numerics.mls import build_operators, hessians_at
+from sphale_cli.numerics.viscous import (QUARTIC_STIFFNESS_LIMIT, _stress_divergence, stress_divergence_norms,
+                                         viscous_spectral_radius)
 
 # the amplification factors R(z) of the two integrators on y' = lambda y, z = lambda dt, lowest power first
 AMPLIFICATION = {"ssprk3": [1.0, 1.0, 1.0 / 2.0, 1.0 / 6.0], "ssprk43": [1.0, 1.0, 1.0 / 2.0, 1.0 / 6.0, 1.0 / 48.0]}
@@ -103,3 +105,100 @@ def test_a_narrow_kernel_at_low_reynolds_number_decays_as_it_should():
     exact = np.exp(-16.0 * np.pi ** 2 * nu * end)  # kinetic energy of the unit Taylor-Green mode
     energy = float((state.VU[:, 1:] ** 2 / state.VU[:, :1]).sum()) / energy0
     assert energy == pytest.approx(exact, rel=1e-3), f"kinetic energy x{energy:.5f}, exact x{exact:.5f}"
+
+
+# a disc of disordered particles (the Delaunay layout, each displaced by up to a quarter spacing) with a free
+# surface all round: the one-sided quartic fits there are what QUARTIC_STIFFNESS_LIMIT guards against
+DISORDERED_DISC = """
+[case]
+name = "viscous_disc"
+dimension = 2
+[eos]
+kind = "tait"
+rho0 = 1.0
+c0 = 10.0
+gamma = 7.0
+[fluid]
+viscosity = 0.1
+[frame]
+kind = "eulerian"
+[particles]
+layout = "random"
+domain = { kind = "disc", centre = [0.0, 0.0], radius = 1.0 }
+spacing = 0.05
+amplitude = 0.25
+[initial]
+kind = "uniform"
+state = { density = 1.0, velocity = [0.0, 0.0] }
+[scheme]
+viscous_operator = "hessian"
+[time]
+end = 0.1
+"""
+
+
+def _disc(beta):
+    case = case_from_toml(DISORDERED_DISC, [f"scheme.beta={beta}", f"scheme.mls_support={min(3.0, 2 * beta)}"])
+    sim = assemble(case)
+    return case, sim, sim.integrator.fixed_geometry
+
+
+def _operator_matrix(geometry, n, weights):
+    """The Hessian viscous operator (per unit kinematic viscosity) as a dense 2n x 2n matrix, column by column:
+    the operator applied to each unit velocity field, as viscous_spectral_radius applies it."""
+    columns = []
+    rows = np.arange(n)
+    out = np.empty((n, 2))
+    for column in range(2 * n):
+        field = np.zeros((n, 2))
+        field[column // 2, column % 2] = 1.0
+        _stress_divergence(hessians_at(rows, geometry.start, geometry.index, weights, field), out)
+        columns.append(out.ravel().copy())
+    return np.array(columns).T
+
+
+def test_stress_divergence_norms_are_the_operators_row_sums():
+    """Each particle's figure is the largest absolute row sum of its two rows of the operator, assembled here
+    from the operator applied to unit fields, and so (Gershgorin) no smaller than any eigenvalue's magnitude."""
+    case, sim, geometry = _disc(2.0)
+    n = sim.n_particles
+    matrix = _operator_matrix(geometry, n, geometry.viscous_hess_w)
+    row_sums = np.abs(matrix).sum(axis=1).reshape(n, 2).max(axis=1)
+    norms = stress_divergence_norms(geometry.start, geometry.viscous_hess_w, 2)
+    np.testing.assert_allclose(norms, row_sums, rtol=1e-12, atol=1e-9 * row_sums.max())
+    assert np.abs(np.linalg.eigvals(matrix)).max() <= norms.max()
+
+
+@pytest.mark.parametrize("beta", [2.0, 1.5, 1.25])
+def test_a_uniform_lattice_keeps_every_quartic_fit(beta):
+    """Below the limit on every lattice the cases use (28.6, 31.1 and 23.7 / h^2), so their operator is the
+    quartic fit's bit for bit."""
+    case = load_case("cases/taylor_green_re10.toml",
+                     [f"particles.spacing=0.04", f"scheme.beta={beta}", f"scheme.mls_support={min(3.0, 2 * beta)}"])
+    geometry = assemble(case).integrator.fixed_geometry
+    h = geometry.h
+    _, quartic, ok = build_operators(geometry.start, geometry.disp, geometry.kern, geometry.self_kern, h, 4)
+    stiffness = stress_divergence_norms(geometry.start, quartic, 2) * h ** 2
+    assert ok.all() and stiffness.max() < QUARTIC_STIFFNESS_LIMIT
+    np.testing.assert_array_equal(geometry.viscous_hess_w, quartic)
+
+
+@pytest.mark.parametrize("beta", [2.0, 1.5])
+def test_a_disordered_free_surface_leaves_the_h_squared_bound_within_the_integrators_limit(beta):
+    """With every particle on its quartic fit, the one-sided fits at the disc's edge give the operator eigenvalues
+    up to 27.9 / h^2 at beta = 2 and 136 / h^2 at 1.5 (h the smallest smoothing length), where ssprk3's step at
+    the default viscous_cfl = 0.125 is stable up to 2.51 / 0.125 = 20.1 / h^2. With the fits past
+    QUARTIC_STIFFNESS_LIMIT on the quadratic (13.8% and 13.5% of the particles) they reach 11.7 and 11.9 / h^2
+    (benchmarks/viscous_operator_spectra.py), so the h^2 bound holds even where the operator's own bound does not
+    reach (a moving geometry)."""
+    case, sim, geometry = _disc(beta)
+    n = sim.n_particles
+    h_squared = float(geometry.h[:n].min()) ** 2
+    no_ghosts = (np.zeros(0, np.int64), np.zeros(0))
+    allowed = real_axis_limit(SSPRK3) / case.time.viscous_cfl
+    assert case.time.viscous_cfl == 0.125 and case.time.integrator == "ssprk3"
+    _, quartic, _ = build_operators(geometry.start, geometry.disp, geometry.kern, geometry.self_kern, geometry.h, 4)
+    every_quartic = viscous_spectral_radius(geometry.start, geometry.index, quartic, *no_ghosts, 2) * h_squared
+    built = viscous_spectral_radius(geometry.start, geometry.index, geometry.viscous_hess_w, *no_ghosts, 2) * h_squared
+    assert every_quartic > allowed, f"every fit quartic: {every_quartic:.1f} / h^2, no stiffer than {allowed:.1f}"
+    assert built < allowed, f"as built: {built:.1f} / h^2 against {allowed:.1f}"

@@ -25,8 +25,8 @@ from .preconditioning import precondition_rates, wave_speed
 from .rates import compute_rates, pair_fluxes
 from .smoothing import smooth_rates, smoothing_neighbours
 from .state import primitives
-from .viscous import (CORRECTED, HESSIAN, PAPER, add_rows, gradient_correction, hessian_viscous_rates, viscous_rates,
-                      viscous_spectral_radius)
+from .viscous import (CORRECTED, HESSIAN, PAPER, QUARTIC_STIFFNESS_LIMIT, add_rows, gradient_correction,
+                      hessian_viscous_rates, stress_divergence_norms, viscous_rates, viscous_spectral_radius)
 
 # Shu-Osher form: y_{k+1} = a0 y_0 + a1 (y_k + f dt L(y_k)), one (a0, a1, f) per stage.
 # SSPRK(3,3), Shu & Osher 1988: SSP coefficient 1, three evaluations per step.
@@ -197,10 +197,12 @@ def build_geometry(x: np.ndarray, V: np.ndarray, physics: Physics, domain: Domai
         grad_w, hess_w, ok = build_operators(start, disp, weight, self_weight, h, 2)
         viscous_hess_w = None
         if physics.viscosity > 0.0 and physics.viscous_operator == HESSIAN:
-            # the kernel-wide weight: 15 unknowns want every neighbour; a singular quartic fit keeps the quadratic's
+            # the kernel-wide weight: 15 unknowns want every neighbour; a singular quartic fit keeps the quadratic's,
+            # and so does an ill-conditioned one, whose weights would make the operator too stiff to step
             _, viscous_hess_w, quartic_ok = build_operators(start, disp, kern, self_kern, h, 4)
-            keep = np.repeat(~quartic_ok, np.diff(start))
-            viscous_hess_w[keep] = hess_w[keep]
+            stiffness = stress_divergence_norms(start, viscous_hess_w, physics.dim) * h[:n] ** 2
+            quadratic_rows = np.repeat(~quartic_ok | (stiffness > QUARTIC_STIFFNESS_LIMIT), np.diff(start))
+            viscous_hess_w[quadratic_rows] = hess_w[quadratic_rows]
     return Geometry(start, index, disp, dist, kern, gradw, self_kern, grad_w, hess_w, ok, h, ghosts, viscous_hess_w,
                     mate, rows)
 

@@ -147,6 +147,52 @@ def add_rows(active, target, rows):
             target[i, v] += rows[i, v]
 
 
+# The most a particle's quartic fit may weigh its neighbours, as stress_divergence_norms measures it, in units of
+# 1/h^2, before the operator takes the quadratic fit's Hessian there instead. A uniform lattice has 28.6 (beta = 2),
+# 31.1 (1.5) and 23.7 (1.25); a disordered one 27 to 32 at its median and up to 36 at its 90th percentile (beta 1.5
+# and 2); the one-sided fits at a free edge reach 350 to 65,000. Those make the operator stiffer than any step the
+# h^2 bound allows: on a disc of 1,247 random particles its largest eigenvalue is 27.9 / h^2 at beta = 2 and 136 /
+# h^2 at 1.5, and 11.7 and 11.9 / h^2 with the fits past this limit on the quadratic (13.8% of the particles), where
+# ssprk3's step at the default viscous_cfl allows 20.1 / h^2 (benchmarks/viscous_operator_spectra.py; docs/schemes.md,
+# "Ill-conditioned quartic fits").
+QUARTIC_STIFFNESS_LIMIT = 40.0
+
+
+@nb.njit(cache=True, inline="always")
+def _coupling(hess_w, k, a, b, dim):
+    """Entry k's weight on velocity component b in (div tau)_a / mu = sum_c (d_c d_c u_a + d_a d_c u_c)."""
+    if dim == 1:
+        return 2.0 * hess_w[k, 0]
+    if a != b:
+        return hess_w[k, 1]
+    return hess_w[k, 0] + hess_w[k, 2] + hess_w[k, 2 * a]
+
+
+@nb.njit(cache=True, parallel=True)
+def stress_divergence_norms(start, hess_w, dim):
+    """Per particle, the largest absolute row sum of the Hessian viscous operator per unit kinematic viscosity that
+    the weights hess_w give it: over the components a row couples, each neighbour's |weight| and the particle's own
+    |sum of the weights| (the fit acts on differences with it). By Gershgorin's theorem no eigenvalue of the
+    operator exceeds the largest of them."""
+    n = start.size - 1
+    out = np.zeros(n)
+    for i in nb.prange(n):
+        worst = 0.0
+        for a in range(dim):
+            row = 0.0
+            for b in range(dim):
+                magnitude = 0.0
+                total = 0.0
+                for k in range(start[i], start[i + 1]):
+                    c = _coupling(hess_w, k, a, b, dim)
+                    magnitude += abs(c)
+                    total += c
+                row += magnitude + abs(total)
+            worst = max(worst, row)
+        out[i] = worst
+    return out
+
+
 @nb.njit(cache=True, parallel=True)
 def _stress_divergence(velocity_hessian, out):
     """out[i] = div tau_i / mu from the velocity Hessian, as hessian_viscous_rates forms it."""
