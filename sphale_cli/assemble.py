@@ -207,6 +207,7 @@ def assemble(case: Case) -> Simulation:
     sound_speed = case.time.preconditioning.sound_speed
     integrator = Integrator(physics, mood, domain, state, build_walls(case), INTEGRATORS[case.time.integrator],
                             residual_smoothing=smoothing.coefficient, smoothing_sweeps=smoothing.sweeps,
-                            preconditioning=1.0 if sound_speed is None else (sound_speed / case.eos.c0) ** 2)
+                            preconditioning=1.0 if sound_speed is None else (sound_speed / case.eos.c0) ** 2,
+                            energy_guard=case.time.energy_guard and case.time.steady_acceleration.kind == "none")
     integrator.restore(carried)
     return Simulation(case, physics, mood, domain, integrator, state, start_time, start_note)

@@ -85,3 +85,37 @@ def stiffened_sound_speed(rho, p, params):
     if arg > 0.0:
         return math.sqrt(arg)
     return np.nan
+
+
+@nb.njit(cache=True)
+def tait_mechanical_energy(VU, V, params):
+    """The kinetic energy of the particles plus the energy the Tait EOS stores in their compression, sum_i m_i
+    (|u_i|^2 / 2 + e(rho_i)) with de = p d(1/rho), and the particle of the largest kinetic energy. Neither the
+    Euler equations nor viscosity can raise it in a scene that nothing drives (no body force, no moving wall):
+    with x = rho / rho0 and B = rho0 c0^2 / gamma,
+
+        e = B / rho0 ((x^(gamma - 1) - 1) / (gamma - 1) + 1 / x - 1) + p0 / rho0 (1 - 1 / x),
+
+    whose first part is never negative (zero at rest density, B / rho0 ln x + 1 / x - 1 for gamma = 1)."""
+    rho0, c0, gamma, p0 = params[0], params[1], params[2], params[3]
+    stiffness = c0 * c0 / gamma
+    total = 0.0
+    most = -1.0
+    fastest = 0
+    for i in range(V.size):
+        mass = VU[i, 0]
+        momentum2 = 0.0
+        for d in range(1, VU.shape[1]):
+            momentum2 += VU[i, d] * VU[i, d]
+        kinetic = 0.5 * momentum2 / mass
+        x = mass / (V[i] * rho0)
+        if gamma == 1.0:
+            compression = np.log(x)
+        else:
+            compression = (x ** (gamma - 1.0) - 1.0) / (gamma - 1.0)
+        stored = mass * (stiffness * (compression + 1.0 / x - 1.0) + p0 / rho0 * (1.0 - 1.0 / x))
+        total += kinetic + stored
+        if not kinetic <= most:  # NaN as well
+            most = kinetic
+            fastest = i
+    return total, fastest

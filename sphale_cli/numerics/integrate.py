@@ -14,7 +14,7 @@ import numba as nb
 import numpy as np
 
 from . import plane_tait
-from .eos import STIFFENED, TAIT
+from .eos import STIFFENED, TAIT, tait_mechanical_energy
 from .ghosts import (Ghosts, Wall, WallRows, bent_slopes, carried_gradients, extend_fields, fill_ghost_slopes,
                      make_ghosts, own_curvature_rows, slip_images, wall_bend, wall_rows)
 from .mls import apply_operators, build_operators, hessians_at, n_hessian
@@ -40,6 +40,10 @@ INTEGRATORS = {"ssprk3": SSPRK3, "ssprk43": SSPRK43}
 # (within 0.5%) and for the flux terms' own eigenvalues beside the viscous ones. Taylor-Green Re 10 at beta = 1.5,
 # dx = 1/50, ssprk43: stable at 0.93 of the limit, unstable at 1.17 (benchmarks/viscous_step_limit.py).
 VISCOUS_STEP_MARGIN = 0.9
+# Integrator.energy_ceiling: the rise of an undriven Tait scene's mechanical energy that stops it as unstable, as a
+# fraction of its start (or of the floor, a fraction of M c0^2, when it starts near rest)
+ENERGY_GROWTH_LIMIT = 0.01
+ENERGY_FLOOR = 1e-6
 
 
 def real_axis_limit(stages: tuple[tuple[float, float, float], ...]) -> float:
@@ -264,7 +268,8 @@ class Integrator:
 
     def __init__(self, physics: Physics, mood: Mood, domain: Domain, state: ParticleState,
                  walls: tuple[Wall, ...] = (), stages: tuple[tuple[float, float, float], ...] = SSPRK3,
-                 residual_smoothing: float = 0.0, smoothing_sweeps: int = 2, preconditioning: float = 1.0):
+                 residual_smoothing: float = 0.0, smoothing_sweeps: int = 2, preconditioning: float = 1.0,
+                 energy_guard: bool = False):
         self.physics = physics
         self.stages = stages
         self.walls = tuple(walls)
@@ -339,6 +344,7 @@ class Integrator:
             raise ValueError(f"preconditioning beta = {preconditioning} must lie in (0, 1]")
         if self.preconditioning < 1.0 and (physics.lagrangian or self.energy):
             raise ValueError("low-Mach preconditioning needs the Eulerian frame and the Tait EOS")
+        self.energy_ceiling = self._undriven_energy_ceiling(state) if energy_guard else None
         self._smoothing_neighbours = self._smoothing_work = None
         if self.residual_smoothing > 0.0:
             if fixed is None:
@@ -396,6 +402,22 @@ class Integrator:
                                 self.physics.viscosity, cfl, viscous_cfl, self.preconditioning,
                                 self.operator_viscous_step))
 
+    def _undriven_energy_ceiling(self, state: ParticleState) -> float | None:
+        """The most mechanical energy (eos.tait_mechanical_energy) a Tait scene that nothing drives may reach from
+        state, None for a scene that something drives, or whose pseudo-time (preconditioning, residual smoothing)
+        does not follow the equations' energy. The scheme only dissipates: every shipped undriven case ends with
+        less than it started (0.5% to 12% less), so a rise is an instability, or a wave at a free boundary, whose
+        truncated kernel is no free surface. The floor, 1e-6 M c0^2 (the kinetic energy at Mach 1.4e-3), serves a
+        scene that starts at rest."""
+        physics = self.physics
+        driven = physics.body_force.size > 0 or any(np.any(wall.velocity) for wall in self.walls)
+        if physics.eos_kind != TAIT or driven or self.preconditioning < 1.0 or self.residual_smoothing > 0.0:
+            return None
+        energy, _ = tait_mechanical_energy(state.VU, state.V, physics.eos)
+        mass = float(state.VU[:, 0].sum())
+        sound_speed = float(physics.eos[1])
+        return energy + ENERGY_GROWTH_LIMIT * max(abs(energy), ENERGY_FLOOR * mass * sound_speed ** 2)
+
     def end_preconditioning(self) -> bool:
         """Step the rates as they are from now on; True if they were preconditioned until now."""
         was = self.preconditioning < 1.0
@@ -426,6 +448,13 @@ class Integrator:
             bad = self.first_inadmissible(yk, unchecked)
             if bad is not None:
                 raise Instability(*bad)
+        if self.energy_ceiling is not None:
+            energy, fastest = tait_mechanical_energy(yk.VU, yk.V, self.physics.eos)
+            if not energy <= self.energy_ceiling:
+                raise Instability(int(fastest), f"the mechanical energy rose to {energy:.6g}, over the ceiling "
+                                  f"{self.energy_ceiling:.6g} ({ENERGY_GROWTH_LIMIT:.0%} over its start) of a "
+                                  "flow that nothing drives: an unstable step, or a wave at a free boundary (the "
+                                  "particle named is the fastest; time.energy_guard)")
         if self.physics.lagrangian:  # Eulerian positions never move
             self._wrap_periodic(yk.x)
         fallbacks = int(np.count_nonzero(order < self.top_order))

@@ -1,0 +1,125 @@
+"""The mechanical energy of a Tait scene that nothing drives (eos.tait_mechanical_energy) and the guard that stops
+such a run as unstable when it rises (Integrator.energy_ceiling, time.energy_guard): the energy against its
+definition by quadrature, the guard stopping a wave that reaches a free boundary and an unstable viscous step,
+and no guard where something drives the flow."""
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from sphale_cli.assemble import assemble
+from sphale_cli.case import case_from_toml, load_case
+from sphale_cli.numerics.eos import tait_mechanical_energy, tait_pressure
+from sphale_cli.numerics.integrate import ENERGY_GROWTH_LIMIT, Instability
+
+# a disc of disordered particles at rest but for a denser core; its edge is free: a truncated kernel, which the
+# schema admits only where no wave arrives (boundaries.*.kind = "free"), and the core's wave reaches it at t = 0.05
+DISC = """
+[case]
+name = "disc"
+dimension = 2
+[eos]
+kind = "tait"
+rho0 = 1.0
+c0 = 10.0
+gamma = 7.0
+[frame]
+kind = "eulerian"
+[particles]
+layout = "random"
+domain = { kind = "disc", centre = [0.0, 0.0], radius = 1.0 }
+spacing = 0.05
+[initial]
+kind = "blast"
+centre = [0.0, 0.0]
+radius = 0.5
+inside = { density = 1.01, velocity = [0.0, 0.0] }
+outside = { density = 1.0, velocity = [0.0, 0.0] }
+[scheme]
+order = 3
+[time]
+end = 0.3
+"""
+
+
+@pytest.mark.parametrize("gamma, p0", [(7.0, 0.0), (7.0, 250.0), (1.4, -30.0), (1.0, 10.0)])
+def test_mechanical_energy_is_kinetic_plus_the_work_of_compression(gamma, p0):
+    """sum_i m_i (|u_i|^2 / 2 + int_rho0^rho_i p(r) / r^2 dr), the integral by quadrature of the EOS's pressure;
+    the particle named is the one of the largest kinetic energy."""
+    params = np.array([1000.0, 50.0, gamma, p0])
+    rng = np.random.default_rng(3)
+    n = 40
+    rho = 1000.0 * (1.0 + 0.2 * rng.uniform(-1.0, 1.0, n))
+    u = rng.normal(size=(n, 2))
+    V = rng.uniform(0.5, 2.0, n)
+    VU = np.column_stack([rho * V, (rho * V)[:, None] * u])
+    stored = [quad(lambda r: tait_pressure(r, params) / r ** 2, 1000.0, r_i, epsabs=0.0, epsrel=1e-12)[0]
+              for r_i in rho]
+    kinetic = 0.5 * rho * V * (u ** 2).sum(axis=1)
+    expected = float((kinetic + rho * V * np.array(stored)).sum())
+    energy, fastest = tait_mechanical_energy(VU, V, params)
+    assert energy == pytest.approx(expected, rel=1e-10)
+    assert fastest == int(np.argmax(kinetic))
+
+
+def test_stored_energy_is_zero_at_rest_density_and_positive_off_it():
+    params = np.array([1.0, 10.0, 7.0, 0.0])
+    V = np.ones(3)
+    VU = np.column_stack([[1.0, 0.9, 1.1], np.zeros(3), np.zeros(3)])
+    assert tait_mechanical_energy(VU[:1], V[:1], params)[0] == 0.0
+    assert tait_mechanical_energy(VU[1:2], V[1:2], params)[0] > 0.0
+    assert tait_mechanical_energy(VU[2:], V[2:], params)[0] > 0.0
+
+
+def _run(integrator, state, case, end):
+    t = 0.0
+    steps = 0
+    while t < end * (1.0 - 1e-12):
+        dt = min(integrator.stable_dt(state, case.time.cfl, case.time.viscous_cfl), end - t)
+        state, _ = integrator.step(state, dt)
+        t += dt
+        steps += 1
+    return state, t, steps
+
+
+def test_a_wave_reaching_a_free_boundary_stops_the_run():
+    """The exact flow keeps its energy; the scheme's falls to 0.18 of it by t = 0.1 (the wave's front, MOOD at
+    order 1), then the truncated kernel at the edge, which acts as no free surface, raises it to 2.9 times the
+    start by t = 0.45 (measured). Until the wave arrives the guard is silent."""
+    case = case_from_toml(DISC)
+    sim = assemble(case)
+    integrator = sim.integrator
+    assert integrator.energy_ceiling is not None
+    state, _, _ = _run(integrator, sim.initial, case, 0.04)
+    with pytest.raises(Instability, match="mechanical energy") as stopped:
+        _run(integrator, state, case, 0.3)
+    assert 0 <= stopped.value.particle < sim.n_particles
+
+
+def test_an_unstable_viscous_step_is_stopped_as_its_energy_grows():
+    """Taylor-Green Re 10 at beta = 1.5 with the h^2 bound alone (test_viscous_step_limit): the vortex's energy
+    grows 4-fold by t* = 0.1 where it should decay to 0.206; the admissibility check alone let the same run at
+    dx = 1/100 go 8,271 steps, to 30 times the exact energy. The guard stops it once it has risen 1%."""
+    case = load_case("cases/taylor_green_re10.toml",
+                     ["scheme.beta=1.5", "scheme.mls_support=3.0", "particles.spacing=0.02", "time.viscous_cfl=0.25"])
+    sim = assemble(case)
+    integrator = sim.integrator
+    integrator.operator_viscous_step = 0.0
+    energy0, _ = tait_mechanical_energy(sim.initial.VU, sim.initial.V, integrator.physics.eos)
+    assert integrator.energy_ceiling == pytest.approx(energy0 * (1.0 + ENERGY_GROWTH_LIMIT))
+    with pytest.raises(Instability, match="mechanical energy"):
+        _run(integrator, sim.initial, case, 0.1)
+
+
+@pytest.mark.parametrize("case_file, guarded", [
+    ("cases/ci/taylor_green_re100_dx50.toml", True),
+    ("cases/ci/blast_random.toml", True),
+    ("cases/ci/riemann_r1_strip.toml", True),
+    ("cases/ci/cavity_re100.toml", False),      # the lid
+    ("cases/ci/poiseuille_re10.toml", False),   # the body force
+    ("cases/ci/couette_re10.toml", False),      # the moving plate
+])
+def test_the_guard_watches_only_what_nothing_drives(case_file, guarded):
+    integrator = assemble(load_case(case_file)).integrator
+    assert (integrator.energy_ceiling is not None) == guarded
+    if guarded:
+        assert assemble(load_case(case_file, ["time.energy_guard=false"])).integrator.energy_ceiling is None
