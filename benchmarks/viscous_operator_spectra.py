@@ -4,9 +4,9 @@ allows.
     python benchmarks/viscous_operator_spectra.py [--betas 2.0 1.5] [--spacing 0.05] [--real-parts]
 
 For each layout (the periodic Taylor-Green lattice at dx = 1/50, and a unit disc of random or Delaunay particles
-at --spacing, whose free edge has one-sided neighbourhoods) and kernel width, this prints the largest eigenvalue magnitude, per unit kinematic
-viscosity and in units of 1 / h^2 (h the smallest smoothing length), of: the Hessian operator on every particle's
-quartic fit; the Hessian operator as the integrator builds it, on the quadratic fit where the quartic's weights
+at --spacing, whose free edge has one-sided neighbourhoods) and kernel width, this prints the largest eigenvalue
+magnitude, per unit kinematic viscosity and in units of 1 / h^2 (h the smallest smoothing length), of: the Hessian
+operator on every particle's quartic fit; the Hessian operator as the integrator builds it, on the quadratic fit where the quartic's weights
 pass QUARTIC_STIFFNESS_LIMIT (the share of such particles beside it); and the eq. 9 and `corrected` operators. The
 h^2 bound (time.viscous_cfl = 0.125, ssprk3) keeps a step stable up to 2.51 / 0.125 = 20.1 / h^2; on a fixed
 geometry the Hessian operator also gets a bound of its own (Integrator.operator_viscous_step), a moving one relies

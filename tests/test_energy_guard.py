@@ -8,7 +8,7 @@ from scipy.integrate import quad
 
 from sphale_cli.assemble import assemble
 from sphale_cli.case import case_from_toml, load_case
-from sphale_cli.numerics.eos import tait_mechanical_energy, tait_pressure
+from sphale_cli.numerics.eos import fastest_particle, tait_mechanical_energy, tait_pressure
 from sphale_cli.numerics.integrate import ENERGY_GROWTH_LIMIT, Instability
 
 # a disc of disordered particles at rest but for a denser core; its edge is free: a truncated kernel, which the
@@ -44,7 +44,7 @@ end = 0.3
 @pytest.mark.parametrize("gamma, p0", [(7.0, 0.0), (7.0, 250.0), (1.4, -30.0), (1.0, 10.0)])
 def test_mechanical_energy_is_kinetic_plus_the_work_of_compression(gamma, p0):
     """sum_i m_i (|u_i|^2 / 2 + int_rho0^rho_i p(r) / r^2 dr), the integral by quadrature of the EOS's pressure;
-    the particle named is the one of the largest kinetic energy."""
+    the particle the guard names is the one of the largest kinetic energy."""
     params = np.array([1000.0, 50.0, gamma, p0])
     rng = np.random.default_rng(3)
     n = 40
@@ -56,18 +56,17 @@ def test_mechanical_energy_is_kinetic_plus_the_work_of_compression(gamma, p0):
               for r_i in rho]
     kinetic = 0.5 * rho * V * (u ** 2).sum(axis=1)
     expected = float((kinetic + rho * V * np.array(stored)).sum())
-    energy, fastest = tait_mechanical_energy(VU, V, params)
-    assert energy == pytest.approx(expected, rel=1e-10)
-    assert fastest == int(np.argmax(kinetic))
+    assert tait_mechanical_energy(VU, V, params) == pytest.approx(expected, rel=1e-10)
+    assert fastest_particle(VU) == int(np.argmax(kinetic))
 
 
 def test_stored_energy_is_zero_at_rest_density_and_positive_off_it():
     params = np.array([1.0, 10.0, 7.0, 0.0])
     V = np.ones(3)
     VU = np.column_stack([[1.0, 0.9, 1.1], np.zeros(3), np.zeros(3)])
-    assert tait_mechanical_energy(VU[:1], V[:1], params)[0] == 0.0
-    assert tait_mechanical_energy(VU[1:2], V[1:2], params)[0] > 0.0
-    assert tait_mechanical_energy(VU[2:], V[2:], params)[0] > 0.0
+    assert tait_mechanical_energy(VU[:1], V[:1], params) == 0.0
+    assert tait_mechanical_energy(VU[1:2], V[1:2], params) > 0.0
+    assert tait_mechanical_energy(VU[2:], V[2:], params) > 0.0
 
 
 def _run(integrator, state, case, end):
@@ -104,7 +103,7 @@ def test_an_unstable_viscous_step_is_stopped_as_its_energy_grows():
     sim = assemble(case)
     integrator = sim.integrator
     integrator.operator_viscous_step = 0.0
-    energy0, _ = tait_mechanical_energy(sim.initial.VU, sim.initial.V, integrator.physics.eos)
+    energy0 = tait_mechanical_energy(sim.initial.VU, sim.initial.V, integrator.physics.eos)
     assert integrator.energy_ceiling == pytest.approx(energy0 * (1.0 + ENERGY_GROWTH_LIMIT))
     with pytest.raises(Instability, match="mechanical energy"):
         _run(integrator, sim.initial, case, 0.1)

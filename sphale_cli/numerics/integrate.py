@@ -14,7 +14,7 @@ import numba as nb
 import numpy as np
 
 from . import plane_tait
-from .eos import STIFFENED, TAIT, tait_mechanical_energy
+from .eos import STIFFENED, TAIT, fastest_particle, tait_mechanical_energy
 from .ghosts import (Ghosts, Wall, WallRows, bent_slopes, carried_gradients, extend_fields, fill_ghost_slopes,
                      make_ghosts, own_curvature_rows, slip_images, wall_bend, wall_rows)
 from .mls import apply_operators, build_operators, hessians_at, n_hessian
@@ -413,7 +413,7 @@ class Integrator:
         driven = physics.body_force.size > 0 or any(np.any(wall.velocity) for wall in self.walls)
         if physics.eos_kind != TAIT or driven or self.preconditioning < 1.0 or self.residual_smoothing > 0.0:
             return None
-        energy, _ = tait_mechanical_energy(state.VU, state.V, physics.eos)
+        energy = tait_mechanical_energy(state.VU, state.V, physics.eos)
         mass = float(state.VU[:, 0].sum())
         sound_speed = float(physics.eos[1])
         return energy + ENERGY_GROWTH_LIMIT * max(abs(energy), ENERGY_FLOOR * mass * sound_speed ** 2)
@@ -449,9 +449,10 @@ class Integrator:
             if bad is not None:
                 raise Instability(*bad)
         if self.energy_ceiling is not None:
-            energy, fastest = tait_mechanical_energy(yk.VU, yk.V, self.physics.eos)
+            energy = tait_mechanical_energy(yk.VU, yk.V, self.physics.eos)
             if not energy <= self.energy_ceiling:
-                raise Instability(int(fastest), f"the mechanical energy rose to {energy:.6g}, over the ceiling "
+                raise Instability(int(fastest_particle(yk.VU)),
+                                  f"the mechanical energy rose to {energy:.6g}, over the ceiling "
                                   f"{self.energy_ceiling:.6g} ({ENERGY_GROWTH_LIMIT:.0%} over its start) of a "
                                   "flow that nothing drives: an unstable step, or a wave at a free boundary (the "
                                   "particle named is the fastest; time.energy_guard)")
