@@ -3,16 +3,16 @@ allows.
 
     python benchmarks/viscous_operator_spectra.py [--betas 2.0 1.5] [--spacing 0.05] [--real-parts]
 
-For each layout (the periodic Taylor-Green lattice at dx = 1/50, and a unit disc of random or Delaunay particles
-at --spacing, whose free edge has one-sided neighbourhoods) and kernel width, this prints the largest eigenvalue
-magnitude, per unit kinematic viscosity and in units of 1 / h^2 (h the smallest smoothing length), of: the Hessian
-operator on every particle's quartic fit; the Hessian operator as the integrator builds it, on the quadratic fit where the quartic's weights
-pass QUARTIC_STIFFNESS_LIMIT (the share of such particles beside it); and the eq. 9 and `corrected` operators. The
-h^2 bound (time.viscous_cfl = 0.125, ssprk3) keeps a step stable up to 2.51 / 0.125 = 20.1 / h^2; on a fixed
-geometry the Hessian operator also gets a bound of its own (Integrator.operator_viscous_step), a moving one relies
-on the h^2 bound. --real-parts adds each operator's largest real part (dense eigenvalues: above zero the operator
-alone amplifies that mode, at the rate nu times it) with the share of that mode within two spacings of the disc's
-edge.
+For each layout (the periodic Taylor-Green lattice at dx = 1/50, and the unit disc of
+tests/cases/free_edge_disc.toml, random or Delaunay particles at --spacing, whose free edge has one-sided
+neighbourhoods) and kernel width, this prints the largest eigenvalue magnitude, per unit kinematic viscosity and in
+units of 1 / h^2 (h the smallest smoothing length), of: the Hessian operator on every particle's quartic fit; the
+Hessian operator as the integrator builds it, on the quadratic fit where the quartic's weights pass
+QUARTIC_STIFFNESS_LIMIT (the share of such particles beside it); and the eq. 9 and `corrected` operators. The h^2
+bound (time.viscous_cfl = 0.125, ssprk3) keeps a step stable up to 2.51 / 0.125 = 20.1 / h^2; on a fixed geometry
+the Hessian operator also gets a bound of its own (Integrator.operator_viscous_step), a moving one relies on the
+h^2 bound. --real-parts adds each operator's largest real part (dense eigenvalues: above zero the operator alone
+amplifies that mode, at the rate nu times it) with the share of that mode within two spacings of the disc's edge.
 """
 from __future__ import annotations
 
@@ -21,37 +21,13 @@ import argparse
 import numpy as np
 
 from sphale_cli.assemble import assemble
-from sphale_cli.case import case_from_toml, load_case
+from sphale_cli.case import load_case
 from sphale_cli.numerics.integrate import SSPRK3, real_axis_limit
 from sphale_cli.numerics.mls import apply_operators, build_operators, hessians_at
 from sphale_cli.numerics.viscous import (QUARTIC_STIFFNESS_LIMIT, _stress_divergence, gradient_correction,
                                          stress_divergence_norms, viscous_rates)
 
-DISC = """
-[case]
-name = "disc"
-dimension = 2
-[eos]
-kind = "tait"
-rho0 = 1.0
-c0 = 10.0
-gamma = 7.0
-[fluid]
-viscosity = 0.1
-[frame]
-kind = "eulerian"
-[particles]
-layout = "{layout}"
-domain = {{ kind = "disc", centre = [0.0, 0.0], radius = 1.0 }}
-spacing = {spacing}
-[initial]
-kind = "uniform"
-state = {{ density = 1.0, velocity = [0.0, 0.0] }}
-[scheme]
-viscous_operator = "hessian"
-[time]
-end = 1.0
-"""
+DISC = "tests/cases/free_edge_disc.toml"
 ITERATIONS = 200
 
 
@@ -108,7 +84,9 @@ def layouts(spacing: float, beta: float):
     support = [f"scheme.beta={beta}", f"scheme.mls_support={min(3.0, 2.0 * beta)}"]
     yield "lattice (periodic)", load_case("cases/taylor_green_re10.toml", support + ["particles.spacing=0.02"])
     for layout in ("random", "delaunay"):
-        yield f"{layout} disc", case_from_toml(DISC.format(layout=layout, spacing=spacing), support)
+        geometry = [f'particles.layout="{layout}"', f"particles.spacing={spacing}"]
+        viscous = ["fluid.viscosity=0.1", 'scheme.viscous_operator="hessian"']
+        yield f"{layout} disc", load_case(DISC, support + geometry + viscous)
 
 
 def main() -> None:

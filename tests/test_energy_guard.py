@@ -7,38 +7,12 @@ import pytest
 from scipy.integrate import quad
 
 from sphale_cli.assemble import assemble
-from sphale_cli.case import case_from_toml, load_case
+from sphale_cli.case import case_to_toml, load_case
+from sphale_cli.driver import EXIT_UNSTABLE, run_simulation
 from sphale_cli.numerics.eos import fastest_particle, tait_mechanical_energy, tait_pressure
 from sphale_cli.numerics.integrate import ENERGY_GROWTH_LIMIT, Instability
 
-# a disc of disordered particles at rest but for a denser core; its edge is free: a truncated kernel, which the
-# schema admits only where no wave arrives (boundaries.*.kind = "free"), and the core's wave reaches it at t = 0.05
-DISC = """
-[case]
-name = "disc"
-dimension = 2
-[eos]
-kind = "tait"
-rho0 = 1.0
-c0 = 10.0
-gamma = 7.0
-[frame]
-kind = "eulerian"
-[particles]
-layout = "random"
-domain = { kind = "disc", centre = [0.0, 0.0], radius = 1.0 }
-spacing = 0.05
-[initial]
-kind = "blast"
-centre = [0.0, 0.0]
-radius = 0.5
-inside = { density = 1.01, velocity = [0.0, 0.0] }
-outside = { density = 1.0, velocity = [0.0, 0.0] }
-[scheme]
-order = 3
-[time]
-end = 0.3
-"""
+DISC = "tests/cases/free_edge_disc.toml"  # its edge is free, and the core's wave reaches it at t = 0.05
 
 
 @pytest.mark.parametrize("gamma, p0", [(7.0, 0.0), (7.0, 250.0), (1.4, -30.0), (1.0, 10.0)])
@@ -84,7 +58,7 @@ def test_a_wave_reaching_a_free_boundary_stops_the_run():
     """The exact flow keeps its energy; the scheme's falls to 0.18 of it by t = 0.1 (the wave's front, MOOD at
     order 1), then the truncated kernel at the edge, which acts as no free surface, raises it to 2.9 times the
     start by t = 0.45 (measured). Until the wave arrives the guard is silent."""
-    case = case_from_toml(DISC)
+    case = load_case(DISC)
     sim = assemble(case)
     integrator = sim.integrator
     assert integrator.energy_ceiling is not None
@@ -122,3 +96,15 @@ def test_the_guard_watches_only_what_nothing_drives(case_file, guarded):
     assert (integrator.energy_ceiling is not None) == guarded
     if guarded:
         assert assemble(load_case(case_file, ["time.energy_guard=false"])).integrator.energy_ceiling is None
+
+
+def test_a_stopped_run_keeps_its_last_good_state_and_reports_the_energy(tmp_path):
+    """Through the driver: the unstable exit, the step and time in the message, and summary.json's energy_guard
+    (start, ceiling, the peak over the steps taken, the last good state's) under the ceiling."""
+    case = load_case(DISC, ['output.formats=["hdf5"]', "output.every=1.0"])
+    result = run_simulation(assemble(case), tmp_path / "disc", case_to_toml(case))
+    assert result.status == "unstable" and result.exit_code == EXIT_UNSTABLE
+    assert "mechanical energy" in result.message and "the last good state" in result.message
+    guard = result.summary["energy_guard"]
+    assert guard["start"] <= guard["peak"] <= guard["ceiling"] and guard["final"] <= guard["ceiling"]
+    assert guard["ceiling"] == pytest.approx(guard["start"] * (1.0 + ENERGY_GROWTH_LIMIT))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sphale_cli.assemble import assemble
-from sphale_cli.case import case_from_toml, load_case
+from sphale_cli.case import load_case
 from sphale_cli.numerics.integrate import SSPRK3, SSPRK43, real_axis_limit
 from sphale_cli.numerics.mls import build_operators, hessians_at
 from sphale_cli.numerics.viscous import (QUARTIC_STIFFNESS_LIMIT, _stress_divergence, stress_divergence_norms,
@@ -107,38 +107,13 @@ def test_a_narrow_kernel_at_low_reynolds_number_decays_as_it_should():
     assert energy == pytest.approx(exact, rel=1e-3), f"kinetic energy x{energy:.5f}, exact x{exact:.5f}"
 
 
-# a disc of disordered particles (the Delaunay layout, each displaced by up to a quarter spacing) with a free
-# surface all round: the one-sided quartic fits there are what QUARTIC_STIFFNESS_LIMIT guards against
-DISORDERED_DISC = """
-[case]
-name = "viscous_disc"
-dimension = 2
-[eos]
-kind = "tait"
-rho0 = 1.0
-c0 = 10.0
-gamma = 7.0
-[fluid]
-viscosity = 0.1
-[frame]
-kind = "eulerian"
-[particles]
-layout = "random"
-domain = { kind = "disc", centre = [0.0, 0.0], radius = 1.0 }
-spacing = 0.05
-amplitude = 0.25
-[initial]
-kind = "uniform"
-state = { density = 1.0, velocity = [0.0, 0.0] }
-[scheme]
-viscous_operator = "hessian"
-[time]
-end = 0.1
-"""
+# the disc's free edge has the one-sided quartic fits QUARTIC_STIFFNESS_LIMIT guards against
+DISC = "tests/cases/free_edge_disc.toml"
 
 
 def _disc(beta):
-    case = case_from_toml(DISORDERED_DISC, [f"scheme.beta={beta}", f"scheme.mls_support={min(3.0, 2 * beta)}"])
+    case = load_case(DISC, ["fluid.viscosity=0.1", 'scheme.viscous_operator="hessian"', f"scheme.beta={beta}",
+                            f"scheme.mls_support={min(3.0, 2 * beta)}"])
     sim = assemble(case)
     return case, sim, sim.integrator.fixed_geometry
 
