@@ -344,6 +344,8 @@ class Integrator:
             raise ValueError(f"preconditioning beta = {preconditioning} must lie in (0, 1]")
         if self.preconditioning < 1.0 and (physics.lagrangian or self.energy):
             raise ValueError("low-Mach preconditioning needs the Eulerian frame and the Tait EOS")
+        # the guard's figures: the energy at the start, the most over the steps taken, and at the last one
+        self.energy_start = self.energy_peak = self.energy_last = None
         self.energy_ceiling = self._undriven_energy_ceiling(state) if energy_guard else None
         self._smoothing_neighbours = self._smoothing_work = None
         if self.residual_smoothing > 0.0:
@@ -414,6 +416,7 @@ class Integrator:
         if physics.eos_kind != TAIT or driven or self.preconditioning < 1.0 or self.residual_smoothing > 0.0:
             return None
         energy = tait_mechanical_energy(state.VU, state.V, physics.eos)
+        self.energy_start = self.energy_peak = self.energy_last = energy
         mass = float(state.VU[:, 0].sum())
         sound_speed = float(physics.eos[1])
         return energy + ENERGY_GROWTH_LIMIT * max(abs(energy), ENERGY_FLOOR * mass * sound_speed ** 2)
@@ -456,6 +459,8 @@ class Integrator:
                                   f"{self.energy_ceiling:.6g} ({ENERGY_GROWTH_LIMIT:.0%} over its start) of a "
                                   "flow that nothing drives: an unstable step, or a wave at a free boundary (the "
                                   "particle named is the fastest; time.energy_guard)")
+            self.energy_last = energy
+            self.energy_peak = max(self.energy_peak, energy)
         if self.physics.lagrangian:  # Eulerian positions never move
             self._wrap_periodic(yk.x)
         fallbacks = int(np.count_nonzero(order < self.top_order))
