@@ -407,10 +407,10 @@ class Integrator:
     def _undriven_energy_ceiling(self, state: ParticleState) -> float | None:
         """The most mechanical energy (eos.tait_mechanical_energy) a Tait scene that nothing drives may reach from
         state, None for a scene that something drives, or whose pseudo-time (preconditioning, residual smoothing)
-        does not follow the equations' energy. The scheme only dissipates: every shipped undriven case ends with
-        less than it started (0.5% to 12% less), so a rise is an instability, or a wave at a free boundary, whose
-        truncated kernel is no free surface. The floor, 1e-6 M c0^2 (the kinetic energy at Mach 1.4e-3), serves a
-        scene that starts at rest."""
+        does not follow the equations' energy. The scheme only dissipates: every shipped undriven case stays under
+        its start at every step (the closest, Taylor-Green Re 1000, at E / E0 - 1 = -2.3e-4), so a rise is an
+        instability, or a wave at a free boundary, whose truncated kernel is no free surface. The floor, 1e-6 M c0^2
+        (the kinetic energy at Mach 1.4e-3), serves a scene that starts at rest."""
         physics = self.physics
         driven = physics.body_force.size > 0 or any(np.any(wall.velocity) for wall in self.walls)
         if physics.eos_kind != TAIT or driven or self.preconditioning < 1.0 or self.residual_smoothing > 0.0:

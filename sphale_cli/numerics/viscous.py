@@ -152,7 +152,7 @@ def add_rows(active, target, rows):
 # 31.1 (1.5) and 23.7 (1.25); a disordered one 27 to 32 at its median and up to 36 at its 90th percentile (beta 1.5
 # and 2); the one-sided fits at a free edge reach 350 to 65,000. Those make the operator stiffer than any step the
 # h^2 bound allows: on a disc of 1,247 random particles its largest eigenvalue is 27.9 / h^2 at beta = 2 and 136 /
-# h^2 at 1.5, and 11.7 and 11.9 / h^2 with the fits past this limit on the quadratic (13.8% of the particles), where
+# h^2 at 1.5, and 11.7 and 11.9 / h^2 with the fits past this limit on the quadratic (14% of the particles), where
 # ssprk3's step at the default viscous_cfl allows 20.1 / h^2 (benchmarks/viscous_operator_spectra.py; docs/schemes.md,
 # "Ill-conditioned quartic fits").
 QUARTIC_STIFFNESS_LIMIT = 40.0
