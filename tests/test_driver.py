@@ -47,8 +47,8 @@ def test_sigterm_writes_a_final_snapshot_and_exits_143(tmp_path):
     import time
 
     run_dir = tmp_path / "run"
-    # R1 run far past its end time only to keep a process busy: its waves reach the free ends by t = 2.9e-5 s,
-    # where the energy guard would stop it, as it should
+    # R1 run far past its end time only to keep a process busy: its waves reach the free ends, where the energy
+    # guard would stop it at t = 2.6e-5 s, as it should
     command = [sys.executable, "-m", "sphale_cli", "run", "cases/riemann_r1.toml", "-q", "--threads", "1",
                "--set", "time.end=1.0", "--set", "output.every=1.0", "--set", "output.log_every=1",
                "--set", "time.energy_guard=false", "--set", f'output.directory="{run_dir}"']

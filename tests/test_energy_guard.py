@@ -1,5 +1,5 @@
 """The mechanical energy of a Tait scene that nothing drives (eos.tait_mechanical_energy) and the guard that stops
-such a run as unstable when it rises (Integrator.energy_ceiling, time.energy_guard): the energy against its
+such a run as unstable when it rises (Integrator.energy_margin, time.energy_guard): the energy against its
 definition by quadrature, the guard stopping a wave that reaches a free boundary and an unstable viscous step,
 and no guard where something drives the flow."""
 import numpy as np
@@ -55,13 +55,14 @@ def _run(integrator, state, case, end):
 
 
 def test_a_wave_reaching_a_free_boundary_stops_the_run():
-    """The exact flow keeps its energy; the scheme's falls to 0.18 of it by t = 0.1 (the wave's front, MOOD at
-    order 1), then the truncated kernel at the edge, which acts as no free surface, raises it to 2.9 times the
-    start by t = 0.45 (measured). Until the wave arrives the guard is silent."""
+    """The exact flow keeps its energy; the scheme's falls to 0.118 of it by t = 0.13 (the wave's front, MOOD at
+    order 1), then the truncated kernel at the edge, which acts as no free surface, raises it, to 2.9 times the
+    start by t = 0.45 unguarded (measured). The guard stops it at t = 0.136, back up to 0.133 of the start; until
+    the wave arrives it is silent."""
     case = load_case(DISC)
     sim = assemble(case)
     integrator = sim.integrator
-    assert integrator.energy_ceiling is not None
+    assert integrator.energy_margin is not None
     state, _, _ = _run(integrator, sim.initial, case, 0.04)
     with pytest.raises(Instability, match="mechanical energy") as stopped:
         _run(integrator, state, case, 0.3)
@@ -78,7 +79,7 @@ def test_an_unstable_viscous_step_is_stopped_as_its_energy_grows():
     integrator = sim.integrator
     integrator.operator_viscous_step = 0.0
     energy0 = tait_mechanical_energy(sim.initial.VU, sim.initial.V, integrator.physics.eos)
-    assert integrator.energy_ceiling == pytest.approx(energy0 * (1.0 + ENERGY_GROWTH_LIMIT))
+    assert integrator.energy_margin == pytest.approx(energy0 * ENERGY_GROWTH_LIMIT)
     with pytest.raises(Instability, match="mechanical energy"):
         _run(integrator, sim.initial, case, 0.1)
 
@@ -93,18 +94,20 @@ def test_an_unstable_viscous_step_is_stopped_as_its_energy_grows():
 ])
 def test_the_guard_watches_only_what_nothing_drives(case_file, guarded):
     integrator = assemble(load_case(case_file)).integrator
-    assert (integrator.energy_ceiling is not None) == guarded
+    assert (integrator.energy_margin is not None) == guarded
     if guarded:
-        assert assemble(load_case(case_file, ["time.energy_guard=false"])).integrator.energy_ceiling is None
+        assert assemble(load_case(case_file, ["time.energy_guard=false"])).integrator.energy_margin is None
 
 
 def test_a_stopped_run_keeps_its_last_good_state_and_reports_the_energy(tmp_path):
-    """Through the driver: the unstable exit, the step and time in the message, and summary.json's energy_guard
-    (start, ceiling, the peak over the steps taken, the last good state's) under the ceiling."""
+    """Through the driver: the unstable exit, the step and time in the message, and summary.json's energy_guard:
+    the start, the lowest, the last good state's (the lowest, on this disc) and the largest rise, within the
+    margin."""
     case = load_case(DISC, ['output.formats=["hdf5"]', "output.every=1.0"])
     result = run_simulation(assemble(case), tmp_path / "disc", case_to_toml(case))
     assert result.status == "unstable" and result.exit_code == EXIT_UNSTABLE
     assert "mechanical energy" in result.message and "the last good state" in result.message
     guard = result.summary["energy_guard"]
-    assert guard["start"] <= guard["peak"] <= guard["ceiling"] and guard["final"] <= guard["ceiling"]
-    assert guard["ceiling"] == pytest.approx(guard["start"] * (1.0 + ENERGY_GROWTH_LIMIT))
+    assert guard["lowest"] <= guard["final"] <= guard["lowest"] + guard["margin"]
+    assert guard["lowest"] < guard["start"] and guard["largest_rise"] <= guard["margin"]
+    assert guard["margin"] == pytest.approx(guard["start"] * ENERGY_GROWTH_LIMIT)

@@ -425,10 +425,11 @@ class Time(Section):
                                "eigenvalue, which the h^2 bound misses at a narrower kernel (scheme.beta < 2).")
     max_steps: int = Field(1_000_000, gt=0, description="Stop with an error after this many steps.")
     energy_guard: bool = Field(True, description="Stop as unstable when the mechanical energy (kinetic plus what "
-                               "the Tait EOS stores in compression) rises more than 1% over its start in a scene "
-                               "that nothing drives (Tait, no body force, no moving wall, no preconditioning, "
-                               "residual smoothing or steady acceleration), which neither the equations nor the "
-                               "scheme can do: an unstable step, or a wave reaching a free boundary.")
+                               "the Tait EOS stores in compression) of a scene that nothing drives (Tait, no body "
+                               "force, no moving wall, no preconditioning, residual smoothing or steady "
+                               "acceleration) rises over the lowest it has been by more than 1% of its start, which "
+                               "neither the equations nor the scheme can do: an unstable step, or a wave reaching a "
+                               "free boundary.")
     steady_tolerance: PositiveFloat | None = Field(
         None, description="Stop early, as a success, when the relative change of the velocity field per unit "
                           "time over the last steady_window, ||u(t) - u(t - T)|| / (||u(t)|| T), falls below this "
