@@ -25,7 +25,7 @@ from sphale_cli.case import load_case
 from sphale_cli.numerics.integrate import SSPRK3, real_axis_limit
 from sphale_cli.numerics.mls import apply_operators, build_operators, hessians_at
 from sphale_cli.numerics.viscous import (QUARTIC_STIFFNESS_LIMIT, _stress_divergence, gradient_correction,
-                                         stress_divergence_norms, viscous_rates)
+                                         largest_eigenvalue_magnitude, stress_divergence_norms, viscous_rates)
 
 DISC = "tests/cases/free_edge_disc.toml"
 ITERATIONS = 200
@@ -55,17 +55,6 @@ def pair_operator(geometry, V, corrected):
                       1.0, False, correction, out)
         return out[:, 1:3] / V[:, None]
     return apply
-
-
-def largest_magnitude(apply, n):
-    x = np.random.default_rng(0).standard_normal((n, 2))
-    x /= np.linalg.norm(x)
-    radius = 0.0
-    for _ in range(ITERATIONS):
-        y = apply(x)
-        radius = float(np.linalg.norm(y))
-        x = y / radius
-    return radius
 
 
 def largest_real_part(apply, n, near_edge):
@@ -118,7 +107,8 @@ def main() -> None:
             near_edge = radius_from_centre.max() - radius_from_centre < 2.0 * args.spacing
             print(f"beta {beta}, {name}, {n} particles:", flush=True)
             for label, apply in operators.items():
-                line = f"  {label:38} |lambda| up to {largest_magnitude(apply, n) * h2:9.2f} / h^2"
+                radius = largest_eigenvalue_magnitude(apply, n, 2, ITERATIONS)
+                line = f"  {label:38} |lambda| up to {radius * h2:9.2f} / h^2"
                 if args.real_parts and "disc" in name:
                     real, share = largest_real_part(apply, n, near_edge)
                     line += f", real part up to {real * h2:+.3f} / h^2 ({share:.0%} of that mode at the edge)"

@@ -59,7 +59,7 @@ def run(beta: float, spacing: float, viscous_cfl: float, end: float, h_squared_o
     integrator, state = sim.integrator, sim.initial
     if h_squared_only:
         integrator.operator_viscous_step = 0.0
-    integrator.energy_margin = None  # the sweep shows how far the energy grows, which the guard would stop
+    integrator.energy_guard = None  # the sweep shows how far the energy grows, which the guard would stop
     energy0 = float((state.VU[:, 1:] ** 2 / state.VU[:, :1]).sum())
     t, steps, status = 0.0, 0, "stable"
     try:

@@ -208,6 +208,6 @@ def assemble(case: Case) -> Simulation:
     integrator = Integrator(physics, mood, domain, state, build_walls(case), INTEGRATORS[case.time.integrator],
                             residual_smoothing=smoothing.coefficient, smoothing_sweeps=smoothing.sweeps,
                             preconditioning=1.0 if sound_speed is None else (sound_speed / case.eos.c0) ** 2,
-                            energy_guard=case.time.energy_guard and case.time.steady_acceleration.kind == "none")
+                            watch_energy=case.time.energy_guard and case.time.steady_acceleration.kind == "none")
     integrator.restore(carried)
     return Simulation(case, physics, mood, domain, integrator, state, start_time, start_note)

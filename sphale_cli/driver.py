@@ -302,10 +302,7 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
             "rejected": extrapolator.rejected, "stopped": extrapolator.stop_reason},
         "preconditioning": None if case.time.preconditioning.sound_speed is None else {
             "sound_speed": case.time.preconditioning.sound_speed, **preconditioning_ended},
-        "energy_guard": None if integrator.energy_margin is None else {
-            "start": integrator.energy_start, "lowest": integrator.energy_lowest, "final": integrator.energy_last,
-            "margin": integrator.energy_margin,
-            "largest_rise": integrator.energy_largest_rise if step else None},
+        "energy_guard": None if integrator.energy_guard is None else integrator.energy_guard.summary(step),
         "mood": {**mood_stats, "enabled": sim.mood.enabled,
                  "mean_fallback_fraction": mood_stats["fallback_particle_steps"] / (n * step) if step else 0.0},
         "memory": {"peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,

@@ -1,5 +1,5 @@
 """The mechanical energy of a Tait scene that nothing drives (eos.tait_mechanical_energy) and the guard that stops
-such a run as unstable when it rises (Integrator.energy_margin, time.energy_guard): the energy against its
+such a run as unstable when it rises (integrate.EnergyGuard, time.energy_guard): the energy against its
 definition by quadrature, the guard stopping a wave that reaches a free boundary and an unstable viscous step,
 and no guard where something drives the flow."""
 import numpy as np
@@ -62,7 +62,7 @@ def test_a_wave_reaching_a_free_boundary_stops_the_run():
     case = load_case(DISC)
     sim = assemble(case)
     integrator = sim.integrator
-    assert integrator.energy_margin is not None
+    assert integrator.energy_guard is not None
     state, _, _ = _run(integrator, sim.initial, case, 0.04)
     with pytest.raises(Instability, match="mechanical energy") as stopped:
         _run(integrator, state, case, 0.3)
@@ -79,7 +79,7 @@ def test_an_unstable_viscous_step_is_stopped_as_its_energy_grows():
     integrator = sim.integrator
     integrator.operator_viscous_step = 0.0
     energy0 = tait_mechanical_energy(sim.initial.VU, sim.initial.V, integrator.physics.eos)
-    assert integrator.energy_margin == pytest.approx(energy0 * ENERGY_GROWTH_LIMIT)
+    assert integrator.energy_guard.margin == pytest.approx(energy0 * ENERGY_GROWTH_LIMIT)
     with pytest.raises(Instability, match="mechanical energy"):
         _run(integrator, sim.initial, case, 0.1)
 
@@ -94,9 +94,9 @@ def test_an_unstable_viscous_step_is_stopped_as_its_energy_grows():
 ])
 def test_the_guard_watches_only_what_nothing_drives(case_file, guarded):
     integrator = assemble(load_case(case_file)).integrator
-    assert (integrator.energy_margin is not None) == guarded
+    assert (integrator.energy_guard is not None) == guarded
     if guarded:
-        assert assemble(load_case(case_file, ["time.energy_guard=false"])).integrator.energy_margin is None
+        assert assemble(load_case(case_file, ["time.energy_guard=false"])).integrator.energy_guard is None
 
 
 def test_a_stopped_run_keeps_its_last_good_state_and_reports_the_energy(tmp_path):

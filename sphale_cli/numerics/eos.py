@@ -88,12 +88,19 @@ def stiffened_sound_speed(rho, p, params):
 
 
 @nb.njit(cache=True, inline="always")
+def _momentum_squared(VU, i):
+    """|V rho u|^2 of particle i."""
+    total = 0.0
+    for d in range(1, VU.shape[1]):
+        total += VU[i, d] * VU[i, d]
+    return total
+
+
+@nb.njit(cache=True, inline="always")
 def _stored_and_kinetic(VU, V, i, rho0, stiffness, p0, gamma, whole, over_exponent):
     """Particle i's share of tait_mechanical_energy; whole: gamma as an integer, 0 where it is none."""
     mass = VU[i, 0]
-    momentum2 = 0.0
-    for d in range(1, VU.shape[1]):
-        momentum2 += VU[i, d] * VU[i, d]
+    momentum2 = _momentum_squared(VU, i)
     per_mass = 1.0 / mass
     inverse = V[i] * rho0 * per_mass  # 1 / x
     x = mass / (V[i] * rho0)
@@ -143,10 +150,7 @@ def fastest_particle(VU):
     most = -1.0
     fastest = 0
     for i in range(VU.shape[0]):
-        momentum2 = 0.0
-        for d in range(1, VU.shape[1]):
-            momentum2 += VU[i, d] * VU[i, d]
-        kinetic = momentum2 / VU[i, 0]
+        kinetic = _momentum_squared(VU, i) / VU[i, 0]
         if not kinetic <= most:
             if kinetic != kinetic:
                 return i

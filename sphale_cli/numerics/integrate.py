@@ -40,9 +40,9 @@ INTEGRATORS = {"ssprk3": SSPRK3, "ssprk43": SSPRK43}
 # (within 0.5%) and for the flux terms' own eigenvalues beside the viscous ones. Taylor-Green Re 10 at beta = 1.5,
 # dx = 1/50, ssprk43: stable at 0.93 of the limit, unstable at 1.17 (benchmarks/viscous_step_limit.py).
 VISCOUS_STEP_MARGIN = 0.9
-# Integrator.energy_margin: how far an undriven Tait scene's mechanical energy may rise over the lowest it has been
-# before the run stops as unstable, as a fraction of its start (or of the floor, a fraction of M c0^2, when it
-# starts near rest)
+# EnergyGuard.margin: how far an undriven Tait scene's mechanical energy may rise over the lowest it has been before
+# the run stops as unstable, as a fraction of its start (or of the floor, a fraction of M c0^2, when it starts near
+# rest)
 ENERGY_GROWTH_LIMIT = 0.01
 ENERGY_FLOOR = 1e-6
 
@@ -120,6 +120,47 @@ class StepReport:
     order: np.ndarray          # lowest PPD each particle used over the step's stages
     mood_iterations: int       # candidate evaluations beyond the first, summed over stages
     fallbacks: int             # particles below the highest order at any stage
+
+
+@dataclass
+class EnergyGuard:
+    """time.energy_guard: the mechanical energy (eos.tait_mechanical_energy) of a Tait scene that nothing drives may
+    not rise over the lowest it has been by more than margin. The scheme only dissipates: every step of every
+    shipped undriven case lowers it, so a rise is an instability, or a wave at a free boundary, whose truncated
+    kernel is no free surface. The floor, 1e-6 M c0^2 (the kinetic energy at Mach 1.4e-3), serves a scene that
+    starts at rest. Beside it, for the run's summary: the energy at the start, the lowest and the last over the
+    steps taken, and the most any step raised it over the lowest before it (negative while every step lowers it)."""
+    eos: np.ndarray
+    start: float
+    margin: float
+    lowest: float
+    last: float
+    largest_rise: float = -np.inf
+
+    @classmethod
+    def watching(cls, state: "ParticleState", eos: np.ndarray) -> "EnergyGuard":
+        energy = tait_mechanical_energy(state.VU, state.V, eos)
+        floor = ENERGY_FLOOR * float(state.VU[:, 0].sum()) * float(eos[1]) ** 2
+        return cls(eos, energy, ENERGY_GROWTH_LIMIT * max(abs(energy), floor), energy, energy)
+
+    def check(self, state: "ParticleState") -> tuple[int, str] | None:
+        """(particle, reason) if state's energy rose past the margin (the particle is the fastest), else None, the
+        state taken into the figures."""
+        energy = tait_mechanical_energy(state.VU, state.V, self.eos)
+        if not energy <= self.lowest + self.margin:
+            return (int(fastest_particle(state.VU)),
+                    f"the mechanical energy rose to {energy:.6g} from its lowest, {self.lowest:.6g}, by more than "
+                    f"{ENERGY_GROWTH_LIMIT:.0%} of its start ({self.start:.6g}), which a flow that nothing drives "
+                    "cannot: an unstable step, or a wave at a free boundary (the particle named is the fastest; "
+                    "time.energy_guard)")
+        self.largest_rise = max(self.largest_rise, energy - self.lowest)
+        self.lowest = min(self.lowest, energy)
+        self.last = energy
+        return None
+
+    def summary(self, steps: int) -> dict:
+        return {"start": self.start, "lowest": self.lowest, "final": self.last, "margin": self.margin,
+                "largest_rise": self.largest_rise if steps else None}
 
 
 class Instability(RuntimeError):
@@ -270,7 +311,7 @@ class Integrator:
     def __init__(self, physics: Physics, mood: Mood, domain: Domain, state: ParticleState,
                  walls: tuple[Wall, ...] = (), stages: tuple[tuple[float, float, float], ...] = SSPRK3,
                  residual_smoothing: float = 0.0, smoothing_sweeps: int = 2, preconditioning: float = 1.0,
-                 energy_guard: bool = False):
+                 watch_energy: bool = False):
         self.physics = physics
         self.stages = stages
         self.walls = tuple(walls)
@@ -345,11 +386,12 @@ class Integrator:
             raise ValueError(f"preconditioning beta = {preconditioning} must lie in (0, 1]")
         if self.preconditioning < 1.0 and (physics.lagrangian or self.energy):
             raise ValueError("low-Mach preconditioning needs the Eulerian frame and the Tait EOS")
-        # the guard's figures: the energy at the start, the lowest and the last over the steps taken, and the most
-        # any step raised it over the lowest before it (negative while every step lowers it)
-        self.energy_start = self.energy_lowest = self.energy_last = None
-        self.energy_largest_rise = -np.inf
-        self.energy_margin = self._undriven_energy_margin(state) if energy_guard else None
+        # a scene that something drives gains energy, and a pseudo-time (preconditioning, residual smoothing) does
+        # not follow the equations' energy
+        driven = physics.body_force.size > 0 or any(np.any(wall.velocity) for wall in self.walls)
+        undriven = (physics.eos_kind == TAIT and not driven and self.preconditioning == 1.0
+                    and self.residual_smoothing == 0.0)
+        self.energy_guard = EnergyGuard.watching(state, physics.eos) if watch_energy and undriven else None
         self._smoothing_neighbours = self._smoothing_work = None
         if self.residual_smoothing > 0.0:
             if fixed is None:
@@ -407,23 +449,6 @@ class Integrator:
                                 self.physics.viscosity, cfl, viscous_cfl, self.preconditioning,
                                 self.operator_viscous_step))
 
-    def _undriven_energy_margin(self, state: ParticleState) -> float | None:
-        """How far the mechanical energy (eos.tait_mechanical_energy) of a Tait scene that nothing drives may rise
-        over the lowest it has been, from state; None for a scene that something drives, or whose pseudo-time
-        (preconditioning, residual smoothing) does not follow the equations' energy. The scheme only dissipates:
-        every step of every shipped undriven case lowers it, so a rise is an instability, or a wave at a free
-        boundary, whose truncated kernel is no free surface. The floor, 1e-6 M c0^2 (the kinetic energy at Mach
-        1.4e-3), serves a scene that starts at rest."""
-        physics = self.physics
-        driven = physics.body_force.size > 0 or any(np.any(wall.velocity) for wall in self.walls)
-        if physics.eos_kind != TAIT or driven or self.preconditioning < 1.0 or self.residual_smoothing > 0.0:
-            return None
-        energy = tait_mechanical_energy(state.VU, state.V, physics.eos)
-        self.energy_start = self.energy_lowest = self.energy_last = energy
-        mass = float(state.VU[:, 0].sum())
-        sound_speed = float(physics.eos[1])
-        return ENERGY_GROWTH_LIMIT * max(abs(energy), ENERGY_FLOOR * mass * sound_speed ** 2)
-
     def end_preconditioning(self) -> bool:
         """Step the rates as they are from now on; True if they were preconditioned until now."""
         was = self.preconditioning < 1.0
@@ -454,18 +479,10 @@ class Integrator:
             bad = self.first_inadmissible(yk, unchecked)
             if bad is not None:
                 raise Instability(*bad)
-        if self.energy_margin is not None:
-            energy = tait_mechanical_energy(yk.VU, yk.V, self.physics.eos)
-            if not energy <= self.energy_lowest + self.energy_margin:
-                raise Instability(int(fastest_particle(yk.VU)),
-                                  f"the mechanical energy rose to {energy:.6g} from its lowest, "
-                                  f"{self.energy_lowest:.6g}, by more than {ENERGY_GROWTH_LIMIT:.0%} of its start "
-                                  f"({self.energy_start:.6g}), which a flow that nothing drives cannot: an unstable "
-                                  "step, or a wave at a free boundary (the particle named is the fastest; "
-                                  "time.energy_guard)")
-            self.energy_largest_rise = max(self.energy_largest_rise, energy - self.energy_lowest)
-            self.energy_lowest = min(self.energy_lowest, energy)
-            self.energy_last = energy
+        if self.energy_guard is not None:
+            bad = self.energy_guard.check(yk)
+            if bad is not None:
+                raise Instability(*bad)
         if self.physics.lagrangian:  # Eulerian positions never move
             self._wrap_periodic(yk.x)
         fallbacks = int(np.count_nonzero(order < self.top_order))

@@ -110,12 +110,18 @@ OPERATORS = (PAPER, CORRECTED, HESSIAN)
 
 
 @nb.njit(cache=True, inline="always")
+def _hessian_column(a, b, dim):
+    """The column of d_a d_b in a Hessian row (2D: xx, xy, yy, so d_a d_b sits at a + b)."""
+    return a + b if dim > 1 else 0
+
+
+@nb.njit(cache=True, inline="always")
 def hessian_force(velocity_hessian, i, a, dim, mu):
     """(div tau_i)_a = mu (lap u_a + d_a div u) from particle i's velocity Hessian (as hessian_viscous_rates)."""
     force = 0.0
     for b in range(dim):
-        force += velocity_hessian[i, a, 2 * b if dim > 1 else 0]
-        force += velocity_hessian[i, b, a + b if dim > 1 else 0]
+        force += velocity_hessian[i, a, _hessian_column(b, b, dim)]
+        force += velocity_hessian[i, b, _hessian_column(a, b, dim)]
     return force * mu
 
 
@@ -160,12 +166,14 @@ QUARTIC_STIFFNESS_LIMIT = 40.0
 
 @nb.njit(cache=True, inline="always")
 def _coupling(hess_w, k, a, b, dim):
-    """Entry k's weight on velocity component b in (div tau)_a / mu = sum_c (d_c d_c u_a + d_a d_c u_c)."""
-    if dim == 1:
-        return 2.0 * hess_w[k, 0]
-    if a != b:
-        return hess_w[k, 1]
-    return hess_w[k, 0] + hess_w[k, 2] + hess_w[k, 2 * a]
+    """Entry k's weight on velocity component b in (div tau)_a / mu, term for term as hessian_force sums it."""
+    weight = 0.0
+    for c in range(dim):
+        if b == a:
+            weight += hess_w[k, _hessian_column(c, c, dim)]
+        if b == c:
+            weight += hess_w[k, _hessian_column(a, c, dim)]
+    return weight
 
 
 @nb.njit(cache=True, parallel=True)
@@ -211,15 +219,25 @@ def viscous_spectral_radius(start, index, hess_w, ghost_source, ghost_sign, dim,
     of the largest eigenvalue of the operator's Fourier symbol, 50 within 1%."""
     n = start.size - 1
     rows = np.arange(n)
-    x = np.random.default_rng(0).standard_normal((n, dim))
-    x /= np.sqrt(np.sum(x * x))
     out = np.empty((n, dim))
-    radius = 0.0
-    for _ in range(iterations):
+
+    def apply(x):
         field = np.concatenate([x, ghost_sign[:, None] * x[ghost_source]])
         _stress_divergence(hessians_at(rows, start, index, hess_w, field), out)
-        radius = float(np.sqrt(np.sum(out * out)))  # |A x| with |x| = 1
+        return out
+    return largest_eigenvalue_magnitude(apply, n, dim, iterations)
+
+
+def largest_eigenvalue_magnitude(apply, n, dim, iterations):
+    """Power iteration of the linear operator apply on (n x dim) fields, from a fixed pseudo-random start: |A x| with
+    |x| = 1 after the iterations, which approaches the largest eigenvalue magnitude from below."""
+    x = np.random.default_rng(0).standard_normal((n, dim))
+    x /= np.sqrt(np.sum(x * x))
+    radius = 0.0
+    for _ in range(iterations):
+        y = apply(x)
+        radius = float(np.sqrt(np.sum(y * y)))
         if radius == 0.0:
             break
-        x = out / radius
+        x = y / radius
     return radius
