@@ -29,7 +29,8 @@ PHASES = ("mls_derivatives", "viscous", "fluxes", "mood_detect", "mood_recompute
 # without the residual smoothing of the steady cavities (a pseudo-time device, refused with MOOD on)
 THREE_STAGE = ['time.integrator="ssprk3"', "time.cfl=0.4", 'mood.nad_bounds="stage"',
                "time.residual_smoothing.coefficient=0.0"]
-PAPER_SCHEME = ['scheme.flux="rusanov"', 'scheme.viscous_operator="paper"', "scheme.mls_support=4.0"]
+# the paper's kernel, beta = 2, with the MLS weight equal to it (support 4): the shipped 100 x 100 cavity is at beta 1.5
+PAPER_SCHEME = ['scheme.flux="rusanov"', 'scheme.viscous_operator="paper"', "scheme.beta=2.0", "scheme.mls_support=4.0"]
 RUNS = [
     ("taylor_green Re100 dx=1/50", "cases/taylor_green_re100.toml", ["particles.spacing=0.02"]),
     ("  same, the paper's scheme", "cases/taylor_green_re100.toml", ["particles.spacing=0.02"] + PAPER_SCHEME),
