@@ -21,7 +21,7 @@ from sphale_cli.numerics.eos import (STIFFENED, TAIT, stiffened_energy, stiffene
                                      tait_pressure_and_sound_speed, tait_sound_speed)
 from sphale_cli.numerics.flux import rusanov
 from sphale_cli.numerics.integrate import (SSPRK3, SSPRK43, Domain, Integrator, Mood, ParticleState, Physics,
-                                          _stable_dt)
+                                          _stable_dt, closing_times)
 from sphale_cli.numerics.kernels import kernel_derivative, kernel_value
 from sphale_cli.numerics.mls import apply_operators, build_operators
 from sphale_cli.numerics.mood import (PAD_DENSITY, PAD_NOT_FINITE, PAD_OK, PAD_PRESSURE,
@@ -744,6 +744,7 @@ def test_detect_only_candidates():
 @pytest.mark.parametrize("lagrangian", [False, True])
 def test_the_stable_step_is_the_smallest_particle_step_and_nan_if_any_is_nan(lagrangian):
     # the same IEEE operations in numpy, and a minimum is exact in any order: equal bit for bit
+    NONE = np.zeros(0)  # no closing times: a fixed geometry's
     rng = np.random.default_rng(7)
     n = 5000
     h = rng.uniform(0.01, 0.02, n)
@@ -752,15 +753,51 @@ def test_the_stable_step_is_the_smallest_particle_step_and_nan_if_any_is_nan(lag
     cfl, viscous_cfl, mu = 0.4, 0.125, 0.01
     speed = c if lagrangian else c + np.sqrt(prim[:, 1] * prim[:, 1] + prim[:, 2] * prim[:, 2])
     particle_steps = np.minimum(cfl * h / speed, viscous_cfl * h * h * prim[:, 0] / mu)
-    assert _stable_dt(h, c, prim, 2, lagrangian, mu, cfl, viscous_cfl, 1.0, 0.0) == particle_steps.min()
+    assert _stable_dt(h, c, prim, 2, lagrangian, mu, cfl, viscous_cfl, 1.0, 0.0, NONE) == particle_steps.min()
     # the viscous operator's own bound, operator_step rho / mu, where it is the shorter
     operator_step = 0.1 * viscous_cfl * 0.01 ** 2
     bounded = np.minimum(particle_steps, operator_step * prim[:, 0] / mu).min()
     assert bounded < particle_steps.min()
-    assert _stable_dt(h, c, prim, 2, lagrangian, mu, cfl, viscous_cfl, 1.0, operator_step) == bounded
+    assert _stable_dt(h, c, prim, 2, lagrangian, mu, cfl, viscous_cfl, 1.0, operator_step, NONE) == bounded
     # a NaN sound speed must reach the driver's check of the step, not vanish in the minimum
     c[1234] = np.nan
-    assert np.isnan(_stable_dt(h, c, prim, 2, lagrangian, mu, cfl, viscous_cfl, 1.0, 0.0))
+    assert np.isnan(_stable_dt(h, c, prim, 2, lagrangian, mu, cfl, viscous_cfl, 1.0, 0.0, NONE))
+
+
+def test_closing_times_are_the_time_to_meet_at_the_velocity_difference():
+    # four particles on a line, 1 cm apart; neighbour entries by hand (disp = r_j - r_i), particle 3 a ghost
+    x = np.array([0.0, 0.01, 0.02, 0.03])
+    u = np.array([30.0, -10.0, -10.0, 500.0])
+    pairs = [(0, 1), (1, 0), (1, 2), (1, 3), (2, 1), (2, 3)]
+    start = np.array([0, 1, 4, 6])
+    index = np.array([j for _, j in pairs])
+    disp = np.array([[x[j] - x[i]] for i, j in pairs])
+    prim = np.column_stack([np.ones(4), u])
+    got = closing_times(start, index, disp, np.abs(disp[:, 0]), prim, 3)
+    # 0 and 1 close at 40 m/s over 1 cm; 1 and 2 move together; the ghost (index 3) closing fast on 1 and 2 is
+    # left out
+    assert got[0] == pytest.approx(0.01 / 40.0, rel=1e-14)
+    assert got[1] == pytest.approx(0.01 / 40.0, rel=1e-14)
+    assert got[2] == np.inf
+    # in 2D only the component along the line between the two closes: a crossing motion does not
+    disp2 = np.array([[0.01, 0.0], [-0.01, 0.0]])
+    prim2 = np.array([[1.0, 5.0, 80.0], [1.0, -5.0, -80.0]])
+    got2 = closing_times(np.array([0, 1, 2]), np.array([1, 0]), disp2, np.full(2, 0.01), prim2, 2)
+    np.testing.assert_allclose(got2, 0.01 / 10.0, rtol=1e-14)
+
+
+def test_a_moving_geometry_holds_the_step_under_the_closing_time():
+    rng = np.random.default_rng(3)
+    n = 200
+    h = np.full(n, 0.02)
+    c = np.full(n, 1.0)
+    prim = np.column_stack([np.ones(n), rng.normal(size=n), rng.normal(size=n)])
+    closing = rng.uniform(0.001, 1.0, n)
+    acoustic = _stable_dt(h, c, prim, 2, True, 0.0, 0.4, 0.125, 1.0, 0.0, np.zeros(0))
+    assert acoustic == pytest.approx(0.4 * 0.02)
+    bounded = _stable_dt(h, c, prim, 2, True, 0.0, 0.4, 0.125, 1.0, 0.0, closing)
+    assert bounded == min(acoustic, 0.4 * closing.min())
+    assert bounded < acoustic
 
 
 def test_pad_tait():

@@ -128,3 +128,50 @@ def test_low_mach_flux_keeps_shocks_clean(tmp_path_factory, case_file, reports):
     for name, errors in report["errors"].items():
         assert errors["L1"] <= 1.02 * plain[name]["L1"], (name, errors["L1"], plain[name]["L1"])
     assert report["errors"]["pressure"]["overshoot"] < 1e-3
+
+
+# R1's tube with two streams meeting at twice the speed of sound; at t = 5e-6 s both shocks are still inside it
+COLLISION = ("time.end=5e-6", "initial.left={density=1000.0, velocity=[1500.0]}",
+             "initial.right={density=1000.0, velocity=[-1500.0]}")
+
+
+def test_colliding_streams_run_at_the_default_courant_number(tmp_path_factory):
+    """With the acoustic bound alone (h / c: the Lagrangian frame moves with the flow) the two particles at the
+    interface, 3,000 m/s apart and 1 mm from each other, passed each other in the first step (dt = 5.5e-7 s) and
+    the run stopped there with a density <= 0. The step is now also held under the Courant number's share of the
+    time in which any two neighbours would meet. MOOD must then beat order 1 by R1's margin, with no overshoot."""
+    high = run_and_compare(tmp_path_factory, "cases/riemann_r1.toml", *COLLISION)[1]["errors"]
+    low = run_and_compare(tmp_path_factory, "cases/riemann_r1.toml", *COLLISION, "scheme.order=1")[1]["errors"]
+    for name in VARIABLES["riemann_r1"]:
+        assert high[name]["L1"] < 0.6 * low[name]["L1"], (name, high[name]["L1"], low[name]["L1"])
+        assert high[name]["overshoot"] < 1e-3, (name, high[name]["overshoot"])
+
+
+def test_colliding_streams_on_a_strip_run(tmp_path):
+    """The same collision on the 2D strip (100 x 10 particles, periodic in y) stopped at step 1 as the 1D one did."""
+    case = load_case("cases/ci/riemann_r1_strip.toml", [
+        "time.end=5e-6", "initial.left={density=1000.0, velocity=[1500.0, 0.0]}",
+        "initial.right={density=1000.0, velocity=[-1500.0, 0.0]}", 'output.formats=["hdf5"]'])
+    result = run_simulation(assemble(case), tmp_path / "strip", case_to_toml(case))
+    assert result.status == "completed", result.message
+
+
+@pytest.mark.parametrize("case_file", ["cases/riemann_r1.toml", "cases/riemann_r2.toml"])
+def test_the_closing_bound_leaves_the_shipped_tubes_alone(case_file):
+    """No two particles of R1 or R2 close on each other fast enough for the closing bound to set a step, so their
+    steps, and the figures measured with them, are those of the acoustic bound."""
+    from sphale_cli.numerics.integrate import closing_times
+    from sphale_cli.numerics.state import primitives
+    case = load_case(case_file)
+    sim = assemble(case)
+    integrator, state = sim.integrator, sim.initial
+    physics = integrator.physics
+    t, end = 0.0, case.time.end
+    while t < end * (1.0 - 1e-12):
+        dt = integrator.stable_dt(state, case.time.cfl, case.time.viscous_cfl)
+        geo = integrator.geometry(state)
+        prim = primitives(state.U, physics.eos_kind, physics.eos)[0]
+        assert dt < case.time.cfl * closing_times(geo.start, geo.index, geo.disp, geo.dist, prim, state.V.size).min()
+        dt = min(dt, end - t)
+        state, _ = integrator.step(state, dt)
+        t += dt

@@ -418,7 +418,8 @@ class Time(Section):
         "coefficient 1. ssprk43: four-stage third-order SSP Runge-Kutta (Spiteri-Ruuth), SSP coefficient 2: SSP "
         "at twice ssprk3's step for 4/3 of its work, 1.5 times fewer flux evaluations per unit time.")
     cfl: float = Field(0.4, description="Courant number on h / (c + |u - w|), in (0, C], C the integrator's SSP "
-                       "coefficient (1 for ssprk3, 2 for ssprk43).")
+                       "coefficient (1 for ssprk3, 2 for ssprk43). In the Lagrangian frame also on the time in "
+                       "which two neighbours would meet at their velocity difference.")
     viscous_cfl: float = Field(0.125, description="Viscous limit dt <= viscous_cfl h^2 rho / mu, in (0, C] as "
                                "cfl. With the Hessian viscous operator on a fixed (Eulerian) geometry the step is "
                                "also held under 0.9 of the integrator's stability limit for the operator's largest "

@@ -276,10 +276,33 @@ def _lower_orders(flagged, ppd, next_order):
 
 
 @nb.njit(cache=True, parallel=True)
-def _stable_dt(h, c, prim, dim, lagrangian, viscosity, cfl, viscous_cfl, preconditioning, operator_step):
+def closing_times(start, index, disp, dist, prim, n):
+    """Per fluid particle, the shortest time in which a fluid neighbour moving towards it at the velocity
+    difference would reach it: min over the approaching j of r_ij / (-(u_j - u_i) . r_ij / r_ij); inf where none
+    approaches. Ghosts (index n on) are rebuilt from the fluid every stage, so they are left out."""
+    out = np.empty(n)
+    dim = disp.shape[1]
+    for i in nb.prange(n):
+        shortest = np.inf
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if j >= n or dist[k] <= 0.0:
+                continue
+            closing = 0.0  # -(u_j - u_i) . (r_j - r_i)
+            for d in range(dim):
+                closing -= (prim[j, 1 + d] - prim[i, 1 + d]) * disp[k, d]
+            if closing > 0.0:
+                shortest = min(shortest, dist[k] * dist[k] / closing)
+        out[i] = shortest
+    return out
+
+
+@nb.njit(cache=True, parallel=True)
+def _stable_dt(h, c, prim, dim, lagrangian, viscosity, cfl, viscous_cfl, preconditioning, operator_step, closing):
     """preconditioning: beta of the continuity rate (preconditioning.py), 1 for none (the speed is then c + |u|).
     operator_step: the viscous step's bound from the operator itself, over the kinematic viscosity's inverse
-    (dt <= operator_step rho / mu), 0 for none.
+    (dt <= operator_step rho / mu), 0 for none. closing: closing_times of a moving geometry (empty for a fixed
+    one): no particle may close more than the Courant number's share of its distance to a neighbour in a step.
     NaN if any particle's step is NaN, so that the driver's check of the step sees it: the minimum is this loop's
     own reduction, with a count of NaNs beside it, since an array's min() here would drop them
     (numerics/__init__.py)."""
@@ -294,6 +317,8 @@ def _stable_dt(h, c, prim, dim, lagrangian, viscosity, cfl, viscous_cfl, precond
                 u2 += prim[i, 1 + d] * prim[i, 1 + d]
             speed = c[i] + np.sqrt(u2) if preconditioning == 1.0 else wave_speed(np.sqrt(u2), c[i], preconditioning)
         dt = cfl * h[i] / speed
+        if closing.size > 0:
+            dt = min(dt, cfl * closing[i])
         if viscosity > 0.0:
             dt = min(dt, viscous_cfl * h[i] * h[i] * prim[i, 0] / viscosity)
             if operator_step > 0.0:
@@ -332,6 +357,9 @@ class Integrator:
         self.timer = PhaseTimer()
         self.fixed_geometry = (None if physics.lagrangian
                                else build_geometry(state.x, state.V, physics, domain, self.timer, self.walls))
+        # a moving geometry built by stable_dt for the state a step starts from, taken by that step's first stage
+        self._next_geometry = None
+        self._no_closing = np.zeros(0)
         n, nvar = state.VU.shape
         self.viscous = physics.viscosity > 0.0
         self._dVU_viscous = np.zeros((n, nvar)) if self.viscous else None
@@ -403,6 +431,10 @@ class Integrator:
     def geometry(self, state: ParticleState) -> Geometry:
         if self.fixed_geometry is not None:
             return self.fixed_geometry
+        if self._next_geometry is not None and self._next_geometry[0] is state:
+            geo = self._next_geometry[1]
+            self._next_geometry = None
+            return geo
         return build_geometry(state.x, state.V, self.physics, self.domain, self.timer, self.walls)
 
     def geometry_bytes(self, state: ParticleState) -> int:
@@ -445,9 +477,16 @@ class Integrator:
     def stable_dt(self, state: ParticleState, cfl: float, viscous_cfl: float) -> float:
         prim, _, c = primitives(state.U, self.physics.eos_kind, self.physics.eos)
         h = smoothing_length(state.V, self.physics.beta, self.physics.dim)
+        closing = self._no_closing
+        if self.fixed_geometry is None:
+            # the acoustic bound does not see particles that close on each other faster than sound (colliding
+            # streams); the step's first stage reuses the neighbour lists built for this
+            geo = self.geometry(state)
+            self._next_geometry = (state, geo)
+            closing = closing_times(geo.start, geo.index, geo.disp, geo.dist, prim, state.V.size)
         return float(_stable_dt(h, c, prim, self.physics.dim, self.physics.lagrangian,
                                 self.physics.viscosity, cfl, viscous_cfl, self.preconditioning,
-                                self.operator_viscous_step))
+                                self.operator_viscous_step, closing))
 
     def end_preconditioning(self) -> bool:
         """Step the rates as they are from now on; True if they were preconditioned until now."""
