@@ -18,6 +18,7 @@ from .numerics.eos import STIFFENED, TAIT, tait_density
 from .numerics.flux import RUSANOV, RUSANOV_LOW_MACH
 from .numerics.ghosts import Wall
 from .numerics.integrate import INTEGRATORS, Domain, Integrator, Mood, ParticleState, Physics
+from .numerics.mood import PAD_OK, PAD_REASONS, first_inadmissible
 from .numerics.state import conservative_from_primitive, primitives
 from .problems.blast import blast_initial, uniform_initial
 from .problems.riemann import riemann_initial
@@ -167,6 +168,16 @@ def nad_scales(case: Case, U: np.ndarray, eos_kind: int, eos: np.ndarray) -> np.
     return np.array(scales)
 
 
+def _check_admissible(x: np.ndarray, V: np.ndarray, U: np.ndarray, eos_kind: int, eos: np.ndarray) -> None:
+    """The initial state as a step's end is checked (MOOD's PAD), so that a state the EOS cannot hold is an input
+    error at set-up, not a NaN time step at the first step."""
+    particle, code = first_inadmissible(np.arange(V.size), U * V[:, None], V, x, eos_kind, eos)
+    if code != PAD_OK:
+        where = ", ".join(f"{value:g}" for value in x[particle])
+        raise CaseError("initial", [f"the initial state of particle {particle} at x = ({where}) is not admissible: "
+                                    f"{PAD_REASONS[code]}"])
+
+
 def assemble(case: Case) -> Simulation:
     dim = case.case.dimension
     eos_kind, eos = eos_parameters(case.eos)
@@ -187,6 +198,7 @@ def assemble(case: Case) -> Simulation:
     else:
         rho, velocity, pressure = initial_fields(case, x)
     U = conservative_from_primitive(rho, velocity, pressure, eos_kind, eos)
+    _check_admissible(x, V, U, eos_kind, eos)
     body_force = np.asarray(case.fluid.body_force or [], dtype=float)
     if body_force.size and not np.any(body_force):
         body_force = np.empty(0)

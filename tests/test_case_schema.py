@@ -20,6 +20,7 @@ CASES = sorted((ROOT / "cases").glob("**/*.toml"))
 REFERENCE = ROOT / "docs" / "case-reference.md"
 R1 = ROOT / "cases" / "riemann_r1.toml"
 R2 = ROOT / "cases" / "riemann_r2.toml"
+TAYLOR_GREEN = ROOT / "cases" / "ci" / "taylor_green_re100_dx50.toml"
 
 
 def _case_id(path: Path) -> str:
@@ -244,6 +245,10 @@ MALFORMED = [
      ["particles", "bounds[0]", "[0.1, 0.1]"]),
     ("not-toml", R1, {"edit": ("[eos]", "[eos")}, ["not valid TOML", "line"]),
     ("missing-time", R1, {"drop": ["time"]}, ["time", "required but missing"]),
+    # -rho0 U0^2 / 2 = -0.5 Pa under the Tait floor -rho0 c0^2 / gamma = -0.366 Pa: the run stopped at its first step
+    # with a NaN time step and no particle named
+    ("taylor-green-under-tait-floor", TAYLOR_GREEN, {"overrides": ["eos.c0=1.6"]},
+     ["initial.speed", "eos.c0 = 1.6", "-0.5 Pa", "-0.365714 Pa", "1.871 m/s"]),
 ]
 
 
@@ -263,3 +268,21 @@ def test_malformed_case(base, build, expected):
 def test_unreadable_case_file(tmp_path):
     with pytest.raises(CaseError, match="cannot read"):
         load_case(tmp_path / "absent.toml")
+
+
+def test_an_initial_state_the_eos_cannot_hold_is_an_input_error():
+    """What the schema cannot see (a snapshot mapped onto another layout, a density the EOS turns negative) is
+    checked at set-up as MOOD's PAD checks a step, and named by particle and position."""
+    import numpy as np
+
+    from sphale_cli.assemble import _check_admissible, eos_parameters
+    eos_kind, eos = eos_parameters(load_case(R2).eos)
+    x = np.array([[0.0], [0.5], [1.0]])
+    V = np.full(3, 0.5)
+    # density, momentum, total energy per unit volume; the middle particle's energy is under the stiffened
+    # gas's floor (p + pc <= 0)
+    U = np.array([[1000.0, 0.0, 1e9], [1000.0, 0.0, 1.0], [1000.0, 0.0, 1e9]])
+    _check_admissible(x[[0, 2]], V[[0, 2]], U[[0, 2]], eos_kind, eos)
+    with pytest.raises(CaseError) as error:
+        _check_admissible(x, V, U, eos_kind, eos)
+    assert "particle 1 at x = (0.5)" in str(error.value) and "p + pc" in str(error.value)

@@ -582,6 +582,7 @@ class Case(Section):
         if isinstance(self.initial, TaylorGreenInitial):
             if dim != 2 or not isinstance(self.eos, TaitEOS):
                 raise ValueError("initial.kind = 'taylor_green' needs a 2D case with eos.kind = 'tait'")
+            self._check_taylor_green_pressure(self.initial.speed)
         if isinstance(self.reference, TaylorGreenReference):
             if not isinstance(self.initial, TaylorGreenInitial) or self.fluid.viscosity <= 0.0:
                 raise ValueError("reference.kind = 'taylor_green' needs initial.kind = 'taylor_green' and "
@@ -592,6 +593,20 @@ class Case(Section):
             if self.fluid.viscosity > 0.0:
                 raise ValueError("reference.kind = 'radial_fv' is for inviscid flow: fluid.viscosity must be 0")
         return self
+
+    def _check_taylor_green_pressure(self, speed: float) -> None:
+        """The vortices' pressure falls to -rho0 U0^2 / 2 at their centres, and the Tait EOS has no density for a
+        pressure at or under p0 - rho0 c0^2 / gamma (its value at rho = 0)."""
+        eos = self.eos
+        lowest = -0.5 * eos.rho0 * speed ** 2
+        floor = eos.p0 - eos.rho0 * eos.c0 ** 2 / eos.gamma
+        if not lowest > floor:
+            needed = math.sqrt(eos.gamma * (0.5 * eos.rho0 * speed ** 2 + eos.p0) / eos.rho0)
+            raise ValueError(
+                f"initial.speed = {speed:g} is not allowed with eos.c0 = {eos.c0:g}: Taylor-Green's lowest pressure, "
+                f"-rho0 U0^2 / 2 = {lowest:g} Pa, is at or below the Tait EOS's floor p0 - rho0 c0^2 / gamma = "
+                f"{floor:g} Pa, which no density reaches; raise eos.c0 above {needed:.4g} m/s (the Mach number "
+                f"U0 / c0 under {speed / needed:.3g}), raise eos.p0, or lower initial.speed")
 
     def _check_preconditioning(self) -> None:
         sound_speed = self.time.preconditioning.sound_speed
