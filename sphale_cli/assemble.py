@@ -82,7 +82,7 @@ def build_particles(case: Case) -> tuple[np.ndarray, np.ndarray]:
     """Positions (N x D) and volumes (N) of the case's layout."""
     particles = case.particles
     if isinstance(particles, CartesianParticles):
-        return cartesian(particles.bounds, particles.counts())
+        return cartesian(particles.bounds, particles.counts(), particles.jitter, particles.seed)
     if isinstance(particles, RadialParticles):
         return radial(_domain(particles.domain), particles.spacing)
     if isinstance(particles, DelaunayParticles):

@@ -301,3 +301,22 @@ def test_perturbed_rejects_bad_input(disc_layout):
         perturbed(positions, volumes, -0.1, 0, SMALL_DISC)
     with pytest.raises(ValueError):
         perturbed(positions, volumes[:-1], 0.1, 0, SMALL_DISC)
+
+
+def test_a_jittered_lattice_moves_each_particle_within_its_own_cell():
+    from sphale_cli.layouts import cartesian
+    bounds, counts = [[0.0, 1.0], [0.0, 0.5]], [20, 10]
+    lattice, volumes = cartesian(bounds, counts)
+    moved, moved_volumes = cartesian(bounds, counts, 0.3, 4)
+    again, _ = cartesian(bounds, counts, 0.3, 4)
+    other, _ = cartesian(bounds, counts, 0.3, 5)
+    np.testing.assert_array_equal(moved, again)
+    assert not np.allclose(moved, other)
+    np.testing.assert_array_equal(moved_volumes, volumes)
+    np.testing.assert_array_equal(cartesian(bounds, counts, 0.0, 4)[0], lattice)
+    spacing = np.array([0.05, 0.05])
+    offset = np.abs(moved - lattice) / spacing
+    assert offset.max() < 0.3 and offset.max() > 0.29  # every draw inside, the largest near the bound
+    assert offset.mean() == pytest.approx(0.15, abs=0.02)  # uniform on [-1, 1) in each coordinate
+    with pytest.raises(ValueError):
+        cartesian(bounds, counts, 0.5, 0)

@@ -54,6 +54,20 @@ def test_taylor_green_kinetic_energy_within_its_discretisation_error(taylor_gree
     assert series[-1]["t_star"] == pytest.approx(1.0)
 
 
+def test_taylor_green_on_a_jittered_lattice_stays_within_the_targets(tmp_path):
+    """The vortex on particles each moved at random by up to 0.3 of the spacing per coordinate
+    (particles.jitter), with MOOD on: the kinetic energy within the issue's 2% (its dx = 1/100 target, at dx =
+    1/50) and the velocity within 1% of the peak speed. Measured: -1.54% and 7.9e-3, against -0.88% and 3.1e-3
+    on the lattice. It needs the NAD's absolute tolerance at 1e-3: at the paper's 1e-4 the layout's acoustic noise
+    (pressure L2 3.4e-2) trips it, 7% of the particles fall to order 1 every step, whose sound-speed dissipation
+    loses 86% of the energy by t* = 1 at a jitter of 0.1."""
+    result, report = run_case(tmp_path, TG, "particles.jitter=0.3", "mood.nad_absolute=1e-3")
+    errors = report["errors"]
+    assert abs(errors["kinetic_energy"]["final"]) < 0.02, errors["kinetic_energy"]
+    assert errors["velocity"]["L2"] < 1e-2, errors["velocity"]
+    assert result.summary["mood"]["mean_fallback_fraction"] < 1e-3, result.summary["mood"]
+
+
 @pytest.mark.slow
 def test_taylor_green_order_holds_to_dx_100(tmp_path, taylor_green):
     _, report = run_case(tmp_path, TG, "particles.spacing=0.01", "output.every=0.5")

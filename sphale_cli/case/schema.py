@@ -73,6 +73,10 @@ class CartesianParticles(Section):
                                     "integer). Give count or spacing, not both.")
     spacing: PositiveFloat | None = Field(None, description="Particle spacing dx; the count per "
                                           "dimension is round(length/dx).")
+    jitter: float = Field(0.0, ge=0.0, lt=0.5, description="Disorder: each coordinate of each particle moves by "
+                          "jitter x the spacing x a uniform draw on [-1, 1), so every particle stays inside its own "
+                          "cell (off the box's sides and walls); volumes stay the cell's. In [0, 0.5); 0: the lattice.")
+    seed: int = Field(0, ge=0, description="Seed of the jitter's draws.")
 
     @field_validator("bounds", mode="before")
     @classmethod
