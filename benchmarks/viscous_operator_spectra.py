@@ -23,22 +23,17 @@ import numpy as np
 from sphale_cli.assemble import assemble
 from sphale_cli.case import load_case
 from sphale_cli.numerics.integrate import SSPRK3, real_axis_limit
-from sphale_cli.numerics.mls import apply_operators, build_operators, hessians_at
-from sphale_cli.numerics.viscous import (QUARTIC_STIFFNESS_LIMIT, _stress_divergence, gradient_correction,
+from sphale_cli.numerics.mls import apply_operators, build_operators
+from sphale_cli.numerics.viscous import (QUARTIC_STIFFNESS_LIMIT, gradient_correction, hessian_operator,
                                          largest_eigenvalue_magnitude, stress_divergence_norms, viscous_rates)
 
 DISC = "tests/cases/free_edge_disc.toml"
 ITERATIONS = 200
 
 
-def hessian_operator(geometry, weights):
-    rows = np.arange(geometry.start.size - 1)
-
-    def apply(field):
-        out = np.empty_like(field)
-        _stress_divergence(hessians_at(rows, geometry.start, geometry.index, weights, field), out)
-        return out
-    return apply
+def hessian_operator_of(geometry, weights):
+    """The Hessian operator on the fluid alone (the layouts here have no walls)."""
+    return hessian_operator(geometry.start, geometry.index, weights, np.zeros(0, dtype=np.int64), np.zeros(0), 2)
 
 
 def pair_operator(geometry, V, corrected):
@@ -97,9 +92,9 @@ def main() -> None:
             stiff = ~ok | (stress_divergence_norms(geometry.start, quartic, 2) * geometry.h[:n] ** 2
                            > QUARTIC_STIFFNESS_LIMIT)
             operators = {
-                "hessian, quartic everywhere": hessian_operator(geometry, quartic),
-                f"hessian as built ({stiff.mean():.1%} quadratic)": hessian_operator(geometry,
-                                                                                   geometry.viscous_hess_w),
+                "hessian, quartic everywhere": hessian_operator_of(geometry, quartic),
+                f"hessian as built ({stiff.mean():.1%} quadratic)": hessian_operator_of(geometry,
+                                                                                      geometry.viscous_hess_w),
                 "paper (eq. 9)": pair_operator(geometry, sim.initial.V, False),
                 "corrected": pair_operator(geometry, sim.initial.V, True),
             }

@@ -18,7 +18,7 @@ from .numerics.eos import STIFFENED, TAIT, tait_density
 from .numerics.flux import RUSANOV, RUSANOV_LOW_MACH
 from .numerics.ghosts import Wall
 from .numerics.integrate import INTEGRATORS, Domain, Integrator, Mood, ParticleState, Physics
-from .numerics.mood import PAD_OK, PAD_REASONS, first_inadmissible
+from .numerics.mood import inadmissible
 from .numerics.state import conservative_from_primitive, primitives
 from .problems.blast import blast_initial, uniform_initial
 from .problems.riemann import riemann_initial
@@ -171,11 +171,12 @@ def nad_scales(case: Case, U: np.ndarray, eos_kind: int, eos: np.ndarray) -> np.
 def _check_admissible(x: np.ndarray, V: np.ndarray, U: np.ndarray, eos_kind: int, eos: np.ndarray) -> None:
     """The initial state as a step's end is checked (MOOD's PAD), so that a state the EOS cannot hold is an input
     error at set-up, not a NaN time step at the first step."""
-    particle, code = first_inadmissible(np.arange(V.size), U * V[:, None], V, x, eos_kind, eos)
-    if code != PAD_OK:
+    bad = inadmissible(np.arange(V.size), U * V[:, None], V, x, eos_kind, eos)
+    if bad is not None:
+        particle, reason = bad
         where = ", ".join(f"{value:g}" for value in x[particle])
         raise CaseError("initial", [f"the initial state of particle {particle} at x = ({where}) is not admissible: "
-                                    f"{PAD_REASONS[code]}"])
+                                    f"{reason}"])
 
 
 def assemble(case: Case) -> Simulation:

@@ -18,7 +18,7 @@ from .eos import STIFFENED, TAIT, fastest_particle, tait_mechanical_energy
 from .ghosts import (Ghosts, Wall, WallRows, bent_slopes, carried_gradients, extend_fields, fill_ghost_slopes,
                      make_ghosts, own_curvature_rows, slip_images, wall_bend, wall_rows)
 from .mls import apply_operators, build_operators, hessians_at, n_hessian
-from .mood import PAD_OK, PAD_REASONS, detect, first_inadmissible, keep_unsmooth, local_bounds, neighbourhood
+from .mood import detect, inadmissible, keep_unsmooth, local_bounds, neighbourhood
 from .neighbours import find_neighbours
 from .pairs import pair_kernels, reverse_entries, scaled_kernels
 from .preconditioning import precondition_rates, wave_speed
@@ -357,8 +357,9 @@ class Integrator:
         self.timer = PhaseTimer()
         self.fixed_geometry = (None if physics.lagrangian
                                else build_geometry(state.x, state.V, physics, domain, self.timer, self.walls))
-        # a moving geometry built by stable_dt for the state a step starts from, taken by that step's first stage
-        self._next_geometry = None
+        # the moving geometry last built and the state it is of: stable_dt and the step's first stage (and a
+        # snapshot's ghosts) read the same state, so its neighbour search runs once
+        self._moving_geometry = (None, None)
         self._no_closing = np.zeros(0)
         n, nvar = state.VU.shape
         self.viscous = physics.viscosity > 0.0
@@ -431,11 +432,11 @@ class Integrator:
     def geometry(self, state: ParticleState) -> Geometry:
         if self.fixed_geometry is not None:
             return self.fixed_geometry
-        if self._next_geometry is not None and self._next_geometry[0] is state:
-            geo = self._next_geometry[1]
-            self._next_geometry = None
-            return geo
-        return build_geometry(state.x, state.V, self.physics, self.domain, self.timer, self.walls)
+        built_for, geo = self._moving_geometry
+        if built_for is not state:
+            geo = build_geometry(state.x, state.V, self.physics, self.domain, self.timer, self.walls)
+            self._moving_geometry = (state, geo)
+        return geo
 
     def geometry_bytes(self, state: ParticleState) -> int:
         """Bytes held by neighbour lists, kernel values, MLS operators, the pair-flux buffer, the fast path's
@@ -480,9 +481,8 @@ class Integrator:
         closing = self._no_closing
         if self.fixed_geometry is None:
             # the acoustic bound does not see particles that close on each other faster than sound (colliding
-            # streams); the step's first stage reuses the neighbour lists built for this
+            # streams)
             geo = self.geometry(state)
-            self._next_geometry = (state, geo)
             closing = closing_times(geo.start, geo.index, geo.disp, geo.dist, prim, state.V.size)
         return float(_stable_dt(h, c, prim, self.physics.dim, self.physics.lagrangian,
                                 self.physics.viscosity, cfl, viscous_cfl, self.preconditioning,
@@ -501,9 +501,7 @@ class Integrator:
             particles = np.arange(state.V.size)
         if particles.size == 0:
             return None
-        particle, code = first_inadmissible(particles, state.VU, state.V, state.x, self.physics.eos_kind,
-                                            self.physics.eos)
-        return None if code == PAD_OK else (int(particle), PAD_REASONS[code])
+        return inadmissible(particles, state.VU, state.V, state.x, self.physics.eos_kind, self.physics.eos)
 
     def step(self, state: ParticleState, dt: float) -> tuple[ParticleState, StepReport]:
         y0 = state

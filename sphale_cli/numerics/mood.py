@@ -80,6 +80,12 @@ def first_inadmissible(particles, VU, V, x, eos_kind, eos):
     return -1, PAD_OK
 
 
+def inadmissible(particles, VU, V, x, eos_kind, eos):
+    """(particle, reason) of the first inadmissible particle among particles (ascending), None if all are."""
+    particle, code = first_inadmissible(particles, VU, V, x, eos_kind, eos)
+    return None if code == PAD_OK else (int(particle), PAD_REASONS[code])
+
+
 @nb.njit(cache=True, parallel=True)
 def detect(candidates, ppd, lowest, VU, V, x, lower, upper, delta_abs, delta_rel, source_shift, use_pad, use_nad,
            eos_kind, eos):

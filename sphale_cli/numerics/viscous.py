@@ -217,6 +217,13 @@ def viscous_spectral_radius(start, index, hess_w, ghost_source, ghost_sign, dim,
     iteration from a fixed pseudo-random start, so the same layout always gives the same figure. It approaches the
     radius from below: on a periodic lattice (dx = 1/25 to 1/100, beta 1.5 and 2) 100 iterations come within 0.5%
     of the largest eigenvalue of the operator's Fourier symbol, 50 within 1%."""
+    apply = hessian_operator(start, index, hess_w, ghost_source, ghost_sign, dim)
+    return largest_eigenvalue_magnitude(apply, start.size - 1, dim, iterations)
+
+
+def hessian_operator(start, index, hess_w, ghost_source, ghost_sign, dim):
+    """The Hessian viscous operator per unit kinematic viscosity as a function of the fluid's velocity field
+    (N x dim): div tau / mu at every particle, a wall ghost's velocity ghost_sign times its source's."""
     n = start.size - 1
     rows = np.arange(n)
     out = np.empty((n, dim))
@@ -225,7 +232,7 @@ def viscous_spectral_radius(start, index, hess_w, ghost_source, ghost_sign, dim,
         field = np.concatenate([x, ghost_sign[:, None] * x[ghost_source]])
         _stress_divergence(hessians_at(rows, start, index, hess_w, field), out)
         return out
-    return largest_eigenvalue_magnitude(apply, n, dim, iterations)
+    return apply
 
 
 def largest_eigenvalue_magnitude(apply, n, dim, iterations):
