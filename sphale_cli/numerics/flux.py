@@ -57,7 +57,7 @@ RUSANOV_LOW_MACH = 1
 
 
 @nb.njit(cache=True, inline="always")
-def _local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, low_mach, mach_floor, extra_speed):
+def local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, low_mach, mach_floor, extra_speed):
     """1/2 (H_L + H_R) . n - 1/2 S (U_R - U_L) with S = max(|u . n - wn| + c) over both sides; with
     low_mach the momentum rows use S_u = max |u . n - wn| + theta max c + extra_speed instead."""
     energy = eos_kind == STIFFENED
@@ -84,7 +84,7 @@ def _local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, low_ma
 def rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out):
     """Rusanov (local Lax-Friedrichs) in the moving frame: 1/2 (H_L + H_R) . n - 1/2 S (U_R - U_L),
     S = max(|u_L . n - wn| + c_L, |u_R . n - wn| + c_R). hL, hR are scratch rows."""
-    _local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, False, 0.0, 0.0)
+    local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, False, 0.0, 0.0)
 
 
 @nb.njit(cache=True, inline="always")
@@ -95,4 +95,4 @@ def rusanov_low_mach(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, mach_floor,
     Weakly compressible flow lives at M ~ 0.1, where the full S ~ c dissipates the O(h^3)
     reconstruction jumps of the velocity at the sound speed (the low-Mach accuracy problem).
     extra_speed is added to S_u (never beyond the full S): the viscous damping speed, see rates.py."""
-    _local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, True, mach_floor, extra_speed)
+    local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, True, mach_floor, extra_speed)

@@ -170,7 +170,7 @@ def _tait(rho, eos, water, scale):
 
 @nb.njit(cache=True, inline="always")
 def _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, n0, n1, eos, water, scale, low_mach, mach_floor, extra_speed):
-    """flux._local_lax_friedrichs at a resting frame (w . n = 0), Tait, D = 2; water, scale: see _tait."""
+    """flux.local_lax_friedrichs at a resting frame (w . n = 0), Tait, D = 2; water, scale: see _tait."""
     pL, cL = _tait(rL, eos, water, scale)
     pR, cR = _tait(rR, eos, water, scale)
     unL = 0.0 + uL * n0 + vL * n1

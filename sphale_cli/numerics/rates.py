@@ -30,7 +30,7 @@ import numba as nb
 import numpy as np
 
 from .eos import STIFFENED
-from .flux import RUSANOV_LOW_MACH, rusanov, rusanov_low_mach
+from .flux import RUSANOV_LOW_MACH, local_lax_friedrichs, rusanov
 
 
 @nb.njit(cache=True, inline="always")
@@ -102,10 +102,14 @@ def _pair_flux(i, k, fields, slopes, slip, geometry, physics, ppd, n_fluid, d, q
         # dissipated at the grid's viscous speed nu / r (Nishikawa's alpha-damping of viscous
         # fluxes). The Hessian of a quartic fit barely sees a grid-scale wave, and with the
         # low-Mach flux alone one grew near the walls (Couette: 20% of the plate speed)
+        low_mach = True
         extra = viscous_damping / (0.5 * (qL[0] + qR[0]) * r) if viscous_damping > 0.0 else 0.0
-        rusanov_low_mach(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g, mach_floor, extra)
     else:
-        rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g)
+        low_mach = False  # the full Rusanov speed on both rows: rusanov()
+        extra = 0.0
+    # one call for both fluxes: each call site inlines the solver, and numba's inlining is most of the compile
+    # time of this kernel and of compute_rates (one call site fewer: 0.8 of it, the same bits)
+    local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g, low_mach, mach_floor, extra)
     if prim_slip.shape[0] > 0 and j >= n_fluid:
         # mass through the wall from the slip image (ghosts.py): exactly antisymmetric with
         # the mirror pair, so no mass crosses a wall or a corner
