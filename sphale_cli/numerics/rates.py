@@ -94,21 +94,18 @@ def _pair_flux(i, k, fields, slopes, slip, geometry, physics, ppd, n_fluid, d, q
     for v in range(nprim):
         qR[v] = _reconstruct(prim, grad, hess, hi, v, d, quad, dim, order)
     wn = _frame_speed(qL, qR, n, dim, lagrangian)
-    if flux_kind == RUSANOV_LOW_MACH and order >= top_order and order >= 3 and j < n_fluid:
-        # MOOD is the shock sensor: pairs that fell back keep the full dissipation; so do
-        # wall-ghost pairs, whose dissipation holds the no-slip condition (without it the
-        # wall row slips by 7% of the peak speed in Poiseuille flow)
-        # viscous_damping = mu for the Hessian viscous operator: the momentum jump is also
-        # dissipated at the grid's viscous speed nu / r (Nishikawa's alpha-damping of viscous
-        # fluxes). The Hessian of a quartic fit barely sees a grid-scale wave, and with the
-        # low-Mach flux alone one grew near the walls (Couette: 20% of the plate speed)
-        low_mach = True
-        extra = viscous_damping / (0.5 * (qL[0] + qR[0]) * r) if viscous_damping > 0.0 else 0.0
-    else:
-        low_mach = False  # the full Rusanov speed on both rows: rusanov()
-        extra = 0.0
-    # one call for both fluxes: each call site inlines the solver, and numba's inlining is most of the compile
-    # time of this kernel and of compute_rates (one call site fewer: 0.8 of it, the same bits)
+    # the low-Mach flux (flux.rusanov_low_mach) where MOOD keeps the top order: MOOD is the shock
+    # sensor, so pairs that fell back keep the full dissipation (flux.rusanov); so do
+    # wall-ghost pairs, whose dissipation holds the no-slip condition (without it the
+    # wall row slips by 7% of the peak speed in Poiseuille flow)
+    low_mach = flux_kind == RUSANOV_LOW_MACH and order >= top_order and order >= 3 and j < n_fluid
+    # viscous_damping = mu for the Hessian viscous operator: the momentum jump is also
+    # dissipated at the grid's viscous speed nu / r (Nishikawa's alpha-damping of viscous
+    # fluxes). The Hessian of a quartic fit barely sees a grid-scale wave, and with the
+    # low-Mach flux alone one grew near the walls (Couette: 20% of the plate speed)
+    extra = viscous_damping / (0.5 * (qL[0] + qR[0]) * r) if low_mach and viscous_damping > 0.0 else 0.0
+    # one call site for both fluxes: numba inlines the solver at each, and that inlining is most of the compile
+    # time of this kernel and of compute_rates (a call site fewer: about 0.8 of it, the same bits)
     local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g, low_mach, mach_floor, extra)
     if prim_slip.shape[0] > 0 and j >= n_fluid:
         # mass through the wall from the slip image (ghosts.py): exactly antisymmetric with
