@@ -1227,14 +1227,14 @@ def test_hessian_viscous_operator_converges_at_fourth_order_where_eq9_is_second(
 def test_low_mach_flux_is_consistent_antisymmetric_and_less_dissipative(kind, dim):
     """Same contract as Rusanov: G(U, U) = H(U).n, antisymmetry under swapping sides; and its
     momentum dissipation never exceeds Rusanov's (theta <= 1), its density row equals it."""
-    from sphale_cli.numerics.flux import rusanov_low_mach
+    from sphale_cli.numerics.flux import local_lax_friedrichs
     eos = TAIT_WATER if kind == TAIT else TAMMANN_WATER
     rng = np.random.default_rng(41 + dim + 2 * kind)
 
     def low_mach(qL, qR, n, wn):
         out = np.empty(len(qL))
-        rusanov_low_mach(np.asarray(qL, float), np.asarray(qR, float), np.asarray(n, float), float(wn), n.size, kind,
-                         eos, np.empty(len(qL)), np.empty(len(qL)), out, 0.01)
+        local_lax_friedrichs(np.asarray(qL, float), np.asarray(qR, float), np.asarray(n, float), float(wn), n.size,
+                             kind, eos, np.empty(len(qL)), np.empty(len(qL)), out, True, 0.01, 0.0)
         return out
 
     states = list(flux_states(kind, dim, rng, 8))

@@ -58,8 +58,13 @@ RUSANOV_LOW_MACH = 1
 
 @nb.njit(cache=True, inline="always")
 def local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, low_mach, mach_floor, extra_speed):
-    """1/2 (H_L + H_R) . n - 1/2 S (U_R - U_L) with S = max(|u . n - wn| + c) over both sides; with
-    low_mach the momentum rows use S_u = max |u . n - wn| + theta max c + extra_speed instead."""
+    """1/2 (H_L + H_R) . n - 1/2 S (U_R - U_L) with S = max(|u . n - wn| + c) over both sides; hL, hR are
+    scratch rows. Without low_mach this is Rusanov (rusanov). With it (scheme.flux = "rusanov_low_mach") the
+    momentum rows' dissipation is scaled to the flow speed: S_u = max(|u . n - wn|) + theta max(c) + extra_speed
+    (never beyond S), theta = min(1, max(M, mach_floor)), M the larger local Mach number of the two states; the
+    density (and energy) rows keep the full S. Weakly compressible flow lives at M ~ 0.1, where the full S ~ c
+    dissipates the O(h^3) reconstruction jumps of the velocity at the sound speed (the low-Mach accuracy
+    problem). extra_speed: the viscous damping speed, see rates.py."""
     energy = eos_kind == STIFFENED
     pL, cL, eL = closure(qL, dim, eos_kind, eos)
     pR, cR, eR = closure(qR, dim, eos_kind, eos)
@@ -85,14 +90,3 @@ def rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out):
     """Rusanov (local Lax-Friedrichs) in the moving frame: 1/2 (H_L + H_R) . n - 1/2 S (U_R - U_L),
     S = max(|u_L . n - wn| + c_L, |u_R . n - wn| + c_R). hL, hR are scratch rows."""
     local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, False, 0.0, 0.0)
-
-
-@nb.njit(cache=True, inline="always")
-def rusanov_low_mach(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, mach_floor, extra_speed=0.0):
-    """Rusanov with the momentum rows' dissipation scaled to the flow speed:
-    S_u = max(|u . n - wn|) + theta max(c), theta = min(1, max(M, mach_floor)), M the larger
-    local Mach number of the two states. The density (and energy) rows keep the full S.
-    Weakly compressible flow lives at M ~ 0.1, where the full S ~ c dissipates the O(h^3)
-    reconstruction jumps of the velocity at the sound speed (the low-Mach accuracy problem).
-    extra_speed is added to S_u (never beyond the full S): the viscous damping speed, see rates.py."""
-    local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, True, mach_floor, extra_speed)

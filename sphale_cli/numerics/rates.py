@@ -94,7 +94,7 @@ def _pair_flux(i, k, fields, slopes, slip, geometry, physics, ppd, n_fluid, d, q
     for v in range(nprim):
         qR[v] = _reconstruct(prim, grad, hess, hi, v, d, quad, dim, order)
     wn = _frame_speed(qL, qR, n, dim, lagrangian)
-    # the low-Mach flux (flux.rusanov_low_mach) where MOOD keeps the top order: MOOD is the shock
+    # the low-Mach flux (flux.local_lax_friedrichs) where MOOD keeps the top order: MOOD is the shock
     # sensor, so pairs that fell back keep the full dissipation (flux.rusanov); so do
     # wall-ghost pairs, whose dissipation holds the no-slip condition (without it the
     # wall row slips by 7% of the peak speed in Poiseuille flow)
