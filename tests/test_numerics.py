@@ -19,7 +19,7 @@ from sphale_cli.layouts import cartesian
 from sphale_cli.numerics.eos import (STIFFENED, TAIT, stiffened_energy, stiffened_pressure,
                                      stiffened_sound_speed, tait_density, tait_pressure,
                                      tait_pressure_and_sound_speed, tait_sound_speed)
-from sphale_cli.numerics.flux import rusanov
+from sphale_cli.numerics.flux import local_lax_friedrichs
 from sphale_cli.numerics.integrate import (SSPRK3, SSPRK43, Domain, Integrator, Mood, ParticleState, Physics,
                                           _stable_dt, closing_times)
 from sphale_cli.numerics.kernels import kernel_derivative, kernel_value
@@ -520,8 +520,8 @@ def normal_flux_by_hand(q, n, wn, kind, eos):
 def call_rusanov(qL, qR, n, wn, kind, eos):
     nvar = len(qL)  # Tait: (rho, u) -> (rho, rho u); stiffened: (rho, u, p) -> (rho, rho u, rho E)
     out = np.empty(nvar)
-    rusanov(np.asarray(qL, float), np.asarray(qR, float), np.asarray(n, float), float(wn), n.size, kind, eos,
-            np.empty(nvar), np.empty(nvar), out)
+    local_lax_friedrichs(np.asarray(qL, float), np.asarray(qR, float), np.asarray(n, float), float(wn), n.size, kind,
+                         eos, np.empty(nvar), np.empty(nvar), out, False, 0.0, 0.0)
     return out
 
 
@@ -1227,7 +1227,6 @@ def test_hessian_viscous_operator_converges_at_fourth_order_where_eq9_is_second(
 def test_low_mach_flux_is_consistent_antisymmetric_and_less_dissipative(kind, dim):
     """Same contract as Rusanov: G(U, U) = H(U).n, antisymmetry under swapping sides; and its
     momentum dissipation never exceeds Rusanov's (theta <= 1), its density row equals it."""
-    from sphale_cli.numerics.flux import local_lax_friedrichs
     eos = TAIT_WATER if kind == TAIT else TAMMANN_WATER
     rng = np.random.default_rng(41 + dim + 2 * kind)
 

@@ -58,13 +58,14 @@ RUSANOV_LOW_MACH = 1
 
 @nb.njit(cache=True, inline="always")
 def local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, low_mach, mach_floor, extra_speed):
-    """1/2 (H_L + H_R) . n - 1/2 S (U_R - U_L) with S = max(|u . n - wn| + c) over both sides; hL, hR are
-    scratch rows. Without low_mach this is Rusanov (rusanov). With it (scheme.flux = "rusanov_low_mach") the
-    momentum rows' dissipation is scaled to the flow speed: S_u = max(|u . n - wn|) + theta max(c) + extra_speed
-    (never beyond S), theta = min(1, max(M, mach_floor)), M the larger local Mach number of the two states; the
-    density (and energy) rows keep the full S. Weakly compressible flow lives at M ~ 0.1, where the full S ~ c
-    dissipates the O(h^3) reconstruction jumps of the velocity at the sound speed (the low-Mach accuracy
-    problem). extra_speed: the viscous damping speed, see rates.py."""
+    """1/2 (H_L + H_R) . n - 1/2 S (U_R - U_L) with S = max(|u . n - wn| + c) over both sides, in the moving frame;
+    hL, hR are scratch rows. Without low_mach this is Rusanov's flux, the paper's (scheme.flux = "rusanov"). With
+    it (scheme.flux = "rusanov_low_mach") the momentum rows' dissipation is scaled to the flow speed:
+    S_u = max(|u . n - wn|) + theta max(c) + extra_speed (never beyond S), theta = min(1, max(M, mach_floor)), M
+    the larger local Mach number of the two states; the density (and energy) rows keep the full S. Weakly
+    compressible flow lives at M ~ 0.1, where the full S ~ c dissipates the O(h^3) reconstruction jumps of the
+    velocity at the sound speed (the low-Mach accuracy problem). extra_speed: the viscous damping speed, see
+    rates.py."""
     energy = eos_kind == STIFFENED
     pL, cL, eL = closure(qL, dim, eos_kind, eos)
     pR, cR, eR = closure(qR, dim, eos_kind, eos)
@@ -83,10 +84,3 @@ def local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, low_mac
     for v in range(out.size):
         s = speed_u if 1 <= v <= dim else speed
         out[v] = 0.5 * (hL[v] + hR[v]) - 0.5 * s * _jump(qL, eL, qR, eR, dim, energy, v)
-
-
-@nb.njit(cache=True, inline="always")
-def rusanov(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out):
-    """Rusanov (local Lax-Friedrichs) in the moving frame: 1/2 (H_L + H_R) . n - 1/2 S (U_R - U_L),
-    S = max(|u_L . n - wn| + c_L, |u_R . n - wn| + c_R). hL, hR are scratch rows."""
-    local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, out, False, 0.0, 0.0)

@@ -30,7 +30,7 @@ import numba as nb
 import numpy as np
 
 from .eos import STIFFENED
-from .flux import RUSANOV_LOW_MACH, local_lax_friedrichs, rusanov
+from .flux import RUSANOV_LOW_MACH, local_lax_friedrichs
 
 
 @nb.njit(cache=True, inline="always")
@@ -65,6 +65,18 @@ def _frame_speed(qL, qR, n, dim, lagrangian):
     return wn
 
 
+@nb.njit(cache=True)
+def _image_mass_flux(qL, qR, n, dim, eos_kind, eos, lagrangian, hL, hR, out):
+    """The mass row of Rusanov's flux from qL to the slip image qR of a wall ghost (ghosts.py): exactly
+    antisymmetric with the mirror pair, so no mass crosses a wall or a corner; the frame's velocity comes from the
+    same two states, so that it mirrors with them. Not inlined, unlike the pair's own solve: numba inlines the
+    solver at every call site, which is most of what the kernels that call it take to compile (compute_rates 23 to
+    28 s cold against 40 to 44 with this one inlined too), and only wall-ghost pairs come here."""
+    local_lax_friedrichs(qL, qR, n, _frame_speed(qL, qR, n, dim, lagrangian), dim, eos_kind, eos, hL, hR, out, False,
+                         0.0, 0.0)
+    return out[0]
+
+
 @nb.njit(cache=True, inline="always")
 def _pair_flux(i, k, fields, slopes, slip, geometry, physics, ppd, n_fluid, d, quad, n, qL, qR, hL, hR, g, g_slip):
     """G . n of the pair of entry k in the row of i, oriented from its lower to its higher index
@@ -95,7 +107,7 @@ def _pair_flux(i, k, fields, slopes, slip, geometry, physics, ppd, n_fluid, d, q
         qR[v] = _reconstruct(prim, grad, hess, hi, v, d, quad, dim, order)
     wn = _frame_speed(qL, qR, n, dim, lagrangian)
     # the low-Mach flux (flux.local_lax_friedrichs) where MOOD keeps the top order: MOOD is the shock
-    # sensor, so pairs that fell back keep the full dissipation (flux.rusanov); so do
+    # sensor, so pairs that fell back keep the full dissipation (Rusanov's flux); so do
     # wall-ghost pairs, whose dissipation holds the no-slip condition (without it the
     # wall row slips by 7% of the peak speed in Poiseuille flow)
     low_mach = flux_kind == RUSANOV_LOW_MACH and order >= top_order and order >= 3 and j < n_fluid
@@ -108,13 +120,9 @@ def _pair_flux(i, k, fields, slopes, slip, geometry, physics, ppd, n_fluid, d, q
     # time of this kernel and of compute_rates (a call site fewer: about 0.8 of it, the same bits)
     local_lax_friedrichs(qL, qR, n, wn, dim, eos_kind, eos, hL, hR, g, low_mach, mach_floor, extra)
     if prim_slip.shape[0] > 0 and j >= n_fluid:
-        # mass through the wall from the slip image (ghosts.py): exactly antisymmetric with
-        # the mirror pair, so no mass crosses a wall or a corner
         for v in range(nprim):
             qR[v] = _reconstruct(prim_slip, grad_slip, hess_slip, j - n_fluid, v, d, quad, dim, order)
-        # the frame's velocity from the same two states, so that it mirrors with them
-        rusanov(qL, qR, n, _frame_speed(qL, qR, n, dim, lagrangian), dim, eos_kind, eos, hL, hR, g_slip)
-        g[0] = g_slip[0]
+        g[0] = _image_mass_flux(qL, qR, n, dim, eos_kind, eos, lagrangian, hL, hR, g_slip)
     return wn
 
 
