@@ -5,12 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-def agg_pyplot():
-    """matplotlib.pyplot on the file-only Agg backend (imported late: most commands never plot)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+from .agg import agg_pyplot
 
 
 LABELS = {"density": r"$\rho$ [kg/m$^3$]", "velocity": "u [m/s]", "pressure": "p [Pa]",

@@ -28,9 +28,12 @@ Ghia's table, and the report states how far Ghia's table itself is from each:
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..agg import agg_pyplot
 from ..mls_sampling import mls_interpolate
 from ..reference.fd_cavity import fine_grid_centrelines, fine_grid_reynolds
 from ..reference.ghia import available_reynolds, ghia_centrelines
@@ -213,9 +216,7 @@ def plot_cavity(path, report: dict, fields: dict, title: str):
     """Three panels: u on x = 0.5 vs y and v on y = 0.5 vs x against Ghia (markers) (Fig. 22), and the
     speed |u|/U with streamlines (Fig. 23) from the particle velocity interpolated linearly onto a
     regular 101 x 101 grid (fields: the final snapshot's "position" and "velocity")."""
-    from ..plots import agg_pyplot
     plt = agg_pyplot()
-    from pathlib import Path
 
     c = report["centrelines"]
     err = report["errors"]

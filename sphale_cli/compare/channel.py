@@ -19,8 +19,11 @@ are evaluated at y - y0. Only the streamwise velocity u is compared.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
+from ..agg import agg_pyplot
 from ..reference.analytic import couette_velocity, poiseuille_peak, poiseuille_velocity
 from .norms import weighted_norms
 
@@ -178,9 +181,7 @@ def compare_channel(run, flow: str, *, plate_velocity: float | None = None, fx: 
 def plot_channel(path, report: dict, title: str, max_curves: int = 12):
     """u(y) of the row means (spread as horizontal bars) over the analytic curve, one colour per
     snapshot (paper Figs. 17-18); at most max_curves snapshots, evenly chosen, always the last."""
-    from ..plots import agg_pyplot
     plt = agg_pyplot()
-    from pathlib import Path
 
     params = report["parameters"]
     profiles = report["profiles"]
