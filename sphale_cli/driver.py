@@ -10,7 +10,7 @@ import signal
 import threading
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Protocol
 
@@ -145,17 +145,7 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
     snapshots = _Snapshots(sim, run_dir, case_toml)
     log = RunLog(run_dir / LOG)
     reporter.start(sim, run_dir)
-
-    # Compile (or load from cache) every kernel on a throw-away step, so solve time is pure.
-    tick = time.perf_counter()
-    carried = integrator.carried_state()
-    try:
-        integrator.step(state.copy(), 1e-3 * integrator.stable_dt(state, case.time.cfl, case.time.viscous_cfl))
-    except Instability:
-        pass  # compiled all the same; the real first step reports it
-    integrator.restore(carried)  # the throw-away step leaves no trace in the run
-    warmup = time.perf_counter() - tick
-    integrator.timer.reset()
+    warmup = _compile_on_a_throwaway_step(integrator, state, case)
 
     t, step = sim.start_time, 0
     snapshots.write(state, order, t, step)
@@ -163,20 +153,10 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
         log.record(step=step, time=t, event="start", message=sim.start_note)
     output_count = int(t // every) + 1 if every else 1
     next_output = min(output_count * every, end) if every else end
-    mood_stats = {"fallback_particle_steps": 0, "max_fallbacks_in_a_step": 0, "iterations": 0,
-                  "steps_with_fallback": 0}
+    mood = _MoodTally()
+    watch = _SteadyWatch(case, sim.physics.dim, state, t)
     status, exit_code, message = "completed", EXIT_OK, f"reached t = {end:g}"
     solve_seconds = 0.0
-    steady_tolerance = case.time.steady_tolerance
-    window_state, window_start = state, t
-    forecast = SteadyForecast(steady_tolerance) if steady_tolerance else None
-    acceleration = case.time.steady_acceleration
-    extrapolator = (SteadyExtrapolator(acceleration.rank, acceleration.start,
-                                       acceleration.stop_factor * steady_tolerance, sim.physics.dim)
-                    if acceleration.kind == "rre" else None)
-    window_sum = np.zeros_like(state.VU)  # the time integral of VU over the open steady window
-    last_change = None
-    preconditioning_ended = {"ended_at_step": None, "ended_at_time": None}  # where its pseudo-time ended
     start_wall = time.perf_counter()
     with _sigterm_requests_a_stop() as termination:
         try:
@@ -202,53 +182,21 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
                                reason=error.reason)
                     break
                 solve_seconds += time.perf_counter() - tick
-                if extrapolator is not None and extrapolator.active:
-                    window_sum += (0.5 * dt) * (state.VU + new_state.VU)  # trapezoidal window average
+                watch.accumulate(state, new_state, dt)
                 state, order = new_state, report.order
                 t += dt
                 step += 1
-                change = None
-                if steady_tolerance and t - window_start >= case.time.steady_window * (1.0 - 1e-9):
-                    span = t - window_start
-                    change = _velocity_change_rate(window_state, state, span)
-                    last_change = change
-                    window_state, window_start = state, t
-                    forecast.add(t, change)
-                    if extrapolator is not None:
-                        average = window_sum / span
-                        window_sum.fill(0.0)
-                        jumped = _extrapolate(extrapolator, integrator, state, average, t, change, step, log)
-                        if jumped is not None:
-                            # the jump is no part of the relaxation the window and the forecast measure
-                            state = window_state = jumped
-                            forecast = SteadyForecast(steady_tolerance)
-                mood_stats["fallback_particle_steps"] += report.fallbacks
-                mood_stats["max_fallbacks_in_a_step"] = max(mood_stats["max_fallbacks_in_a_step"], report.fallbacks)
-                mood_stats["iterations"] += report.mood_iterations
-                mood_stats["steps_with_fallback"] += report.fallbacks > 0
+                state, change = watch.close_window(state, t, step, integrator, log)
+                mood.add(report)
                 wall = time.perf_counter() - start_wall
                 if step % case.output.log_every == 0:
-                    extra = {"velocity_change_rate": change} if change is not None else {}
-                    if change is not None and forecast.steady_time is not None:
-                        extra.update(steady_forecast_time=forecast.steady_time, steady_decay_rate=forecast.decay_rate)
                     log.record(step=step, time=t, dt=dt, fallbacks=report.fallbacks,
-                               mood_iterations=report.mood_iterations, wall=wall, **extra)
-                passed = change is not None and change < steady_tolerance
-                if passed and integrator.end_preconditioning():
-                    # a preconditioned run can pass the test far from the steady state (30 x 30 Re 1000 at c' = 3:
-                    # 7.6% of the RMS speed away, docs/schemes.md): it passes only on a window of the rates as they
-                    # are, so the state it stops in is the scheme's own; the window just closed, so the next one
-                    # opens here, and the forecast starts anew on the unpreconditioned relaxation
-                    preconditioning_ended = {"ended_at_step": step, "ended_at_time": t}
-                    log.record(step=step, time=t, event="preconditioning_stopped", velocity_change_rate=change,
-                               message=f"change rate {change:.3g} /s < time.steady_tolerance: the steady test "
-                                       "is repeated on a window of unpreconditioned steps")
-                    forecast = SteadyForecast(steady_tolerance)
-                elif passed:
+                               mood_iterations=report.mood_iterations, wall=wall, **watch.log_fields(change))
+                if watch.steady(change, step, t, integrator, log):
                     status, message = "steady", (f"steady state at t = {t:.6g} (step {step}): velocity change rate "
-                                                 f"{change:.3g} /s < time.steady_tolerance = {steady_tolerance:g}")
+                                                 f"{change:.3g} /s < time.steady_tolerance = {watch.tolerance:g}")
                     log.record(step=step, time=t, event="steady", velocity_change_rate=change)
-                    reporter.progress(_progress(step, t, end, dt, report.fallbacks, wall, forecast))
+                    reporter.progress(_progress(step, t, end, dt, report.fallbacks, wall, watch.forecast))
                     break
                 if _time_equal(t, next_output, end) or t >= next_output:
                     t = next_output if _time_equal(t, next_output, end) else t
@@ -256,7 +204,7 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
                         snapshots.write(state, order, t, step)
                     output_count += 1
                     next_output = min(output_count * every, end) if every else end
-                reporter.progress(_progress(step, t, end, dt, report.fallbacks, wall, forecast))
+                reporter.progress(_progress(step, t, end, dt, report.fallbacks, wall, watch.forecast))
         except KeyboardInterrupt:
             status, exit_code = "interrupted", EXIT_INTERRUPTED
             message = f"interrupted at step {step}, t = {t:.6g}; final snapshot written"
@@ -264,20 +212,158 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
             status, exit_code = "terminated", EXIT_TERMINATED
             message = f"terminated (SIGTERM) at step {step}, t = {t:.6g}; final snapshot written"
         finally:
-            if status == "completed" and steady_tolerance:
+            if status == "completed" and watch.tolerance:
                 # a run asked for a steady state that ends on its clock has none, and must say so
-                rate = ("no steady window closed" if last_change is None
-                        else f"the last change rate {last_change:.3g} /s")
-                message += f"; not steady: {rate}, time.steady_tolerance = {steady_tolerance:g}"
+                message += watch.not_steady_note()
             snapshots.write(state, order, t, step)
             snapshots.close()
             log.record(step=step, time=t, event=status, message=message)
             log.close()
 
-    total = time.perf_counter() - start_wall
+    wall_seconds = {
+        "setup": setup_seconds,
+        "compile": max(0.0, warmup - (solve_seconds / step if step else 0.0)),
+        "solve": solve_seconds,
+        "output": snapshots.seconds,
+        "total": setup_seconds + warmup + time.perf_counter() - start_wall,
+    }
+    summary = _summary(sim, (status, exit_code, message), step, t, state, start_mass, wall_seconds, snapshots,
+                       watch, mood)
+    write_summary(run_dir / SUMMARY, summary)
+    reporter.finish(summary)
+    return RunResult(status, exit_code, message, run_dir, summary)
+
+
+def _compile_on_a_throwaway_step(integrator, state: ParticleState, case) -> float:
+    """Compile (or load from the cache) every kernel on a step whose result is dropped, so that the solve time is
+    the solver's alone; its seconds."""
+    tick = time.perf_counter()
+    carried = integrator.carried_state()
+    try:
+        integrator.step(state.copy(), 1e-3 * integrator.stable_dt(state, case.time.cfl, case.time.viscous_cfl))
+    except Instability:
+        pass  # compiled all the same; the real first step reports it
+    integrator.restore(carried)  # the throw-away step leaves no trace in the run
+    seconds = time.perf_counter() - tick
+    integrator.timer.reset()
+    return seconds
+
+
+@dataclass
+class _MoodTally:
+    """MOOD's fallbacks over the run, for the summary."""
+    fallback_particle_steps: int = 0
+    max_fallbacks_in_a_step: int = 0
+    iterations: int = 0
+    steps_with_fallback: int = 0
+
+    def add(self, report) -> None:
+        self.fallback_particle_steps += report.fallbacks
+        self.max_fallbacks_in_a_step = max(self.max_fallbacks_in_a_step, report.fallbacks)
+        self.iterations += report.mood_iterations
+        self.steps_with_fallback += report.fallbacks > 0
+
+    def summary(self, enabled: bool, particles: int, steps: int) -> dict:
+        return {**asdict(self), "enabled": enabled,
+                "mean_fallback_fraction": self.fallback_particle_steps / (particles * steps) if steps else 0.0}
+
+
+class _SteadyWatch:
+    """time.steady_tolerance's test: the velocity's change rate over each window of time.steady_window, the
+    forecast of when it passes, reduced-rank extrapolation at each closed window (time.steady_acceleration), and
+    the end of a preconditioned pseudo-time where the test first passes. Inert without a tolerance."""
+
+    def __init__(self, case, dim: int, state: ParticleState, t: float):
+        self.tolerance = case.time.steady_tolerance
+        self.window = case.time.steady_window
+        self.window_state, self.window_start = state, t
+        self.forecast = SteadyForecast(self.tolerance) if self.tolerance else None
+        self.acceleration = case.time.steady_acceleration
+        self.extrapolator = (SteadyExtrapolator(self.acceleration.rank, self.acceleration.start,
+                                                self.acceleration.stop_factor * self.tolerance, dim)
+                             if self.acceleration.kind == "rre" else None)
+        self.window_sum = np.zeros_like(state.VU)  # the time integral of VU over the open window
+        self.last_change = None
+        self.preconditioning_sound_speed = case.time.preconditioning.sound_speed
+        self.preconditioning_ended = {"ended_at_step": None, "ended_at_time": None}  # where its pseudo-time ended
+
+    def accumulate(self, state: ParticleState, new_state: ParticleState, dt: float) -> None:
+        if self.extrapolator is not None and self.extrapolator.active:
+            self.window_sum += (0.5 * dt) * (state.VU + new_state.VU)  # trapezoidal window average
+
+    def close_window(self, state: ParticleState, t: float, step: int, integrator,
+                     log: RunLog) -> tuple[ParticleState, float | None]:
+        """Where a window ends at t: the state to go on from (the extrapolated one where a cycle completed) and
+        the window's change rate; elsewhere the state and None."""
+        if not self.tolerance or t - self.window_start < self.window * (1.0 - 1e-9):
+            return state, None
+        span = t - self.window_start
+        change = _velocity_change_rate(self.window_state, state, span)
+        self.last_change = change
+        self.window_state, self.window_start = state, t
+        self.forecast.add(t, change)
+        if self.extrapolator is not None:
+            average = self.window_sum / span
+            self.window_sum.fill(0.0)
+            jumped = _extrapolate(self.extrapolator, integrator, state, average, t, change, step, log)
+            if jumped is not None:
+                # the jump is no part of the relaxation the window and the forecast measure
+                state = self.window_state = jumped
+                self.forecast = SteadyForecast(self.tolerance)
+        return state, change
+
+    def log_fields(self, change: float | None) -> dict:
+        if change is None:
+            return {}
+        fields = {"velocity_change_rate": change}
+        if self.forecast.steady_time is not None:
+            fields.update(steady_forecast_time=self.forecast.steady_time, steady_decay_rate=self.forecast.decay_rate)
+        return fields
+
+    def steady(self, change: float | None, step: int, t: float, integrator, log: RunLog) -> bool:
+        """Whether a window that just closed with this change rate ends the run."""
+        if change is None or change >= self.tolerance:
+            return False
+        if not integrator.end_preconditioning():
+            return True
+        # a preconditioned run can pass the test far from the steady state (30 x 30 Re 1000 at c' = 3: 7.6% of
+        # the RMS speed away, docs/schemes.md): it passes only on a window of the rates as they are, so the state
+        # it stops in is the scheme's own; the window just closed, so the next one opens here, and the forecast
+        # starts anew on the unpreconditioned relaxation
+        self.preconditioning_ended = {"ended_at_step": step, "ended_at_time": t}
+        log.record(step=step, time=t, event="preconditioning_stopped", velocity_change_rate=change,
+                   message=f"change rate {change:.3g} /s < time.steady_tolerance: the steady test "
+                           "is repeated on a window of unpreconditioned steps")
+        self.forecast = SteadyForecast(self.tolerance)
+        return False
+
+    def not_steady_note(self) -> str:
+        rate = ("no steady window closed" if self.last_change is None
+                else f"the last change rate {self.last_change:.3g} /s")
+        return f"; not steady: {rate}, time.steady_tolerance = {self.tolerance:g}"
+
+    def summary(self) -> dict:
+        extrapolator = self.extrapolator
+        return {
+            "steady_acceleration": None if extrapolator is None else {
+                "kind": self.acceleration.kind, "rank": self.acceleration.rank,
+                "extrapolations": extrapolator.accepted, "rejected": extrapolator.rejected,
+                "stopped": extrapolator.stop_reason},
+            "preconditioning": None if self.preconditioning_sound_speed is None else {
+                "sound_speed": self.preconditioning_sound_speed, **self.preconditioning_ended},
+        }
+
+
+def _summary(sim: Simulation, outcome: tuple[str, int, str], step: int, t: float, state: ParticleState,
+             start_mass: float, wall_seconds: dict, snapshots: _Snapshots, watch: _SteadyWatch,
+             mood: _MoodTally) -> dict:
+    """summary.json: how the run ended, what it cost, and what it conserved."""
+    case, integrator = sim.case, sim.integrator
+    status, exit_code, message = outcome
     n = sim.n_particles
+    solve_seconds = wall_seconds["solve"]
     final_mass = float(state.VU[:, 0].sum())
-    summary = {
+    return {
         "case": case.case.name,
         "sphale_version": __version__,
         "status": status,
@@ -287,38 +373,24 @@ def run_simulation(sim: Simulation, run_dir: str | Path, case_toml: str, *, over
         "particles": n,
         "steps": step,
         "final_time": t,
-        "end_time": end,
+        "end_time": case.time.end,
         "snapshots": snapshots.count,
-        "wall_seconds": {
-            "setup": setup_seconds,
-            "compile": max(0.0, warmup - (solve_seconds / step if step else 0.0)),
-            "solve": solve_seconds,
-            "output": snapshots.seconds,
-            "total": setup_seconds + warmup + total,
-        },
+        "wall_seconds": wall_seconds,
         "solver_phase_seconds": dict(integrator.timer.seconds),
         "seconds_per_step": solve_seconds / step if step else None,
         "particle_steps_per_second": n * step / solve_seconds if solve_seconds > 0 else None,
-        "steady_acceleration": None if extrapolator is None else {
-            "kind": acceleration.kind, "rank": acceleration.rank, "extrapolations": extrapolator.accepted,
-            "rejected": extrapolator.rejected, "stopped": extrapolator.stop_reason},
-        "preconditioning": None if case.time.preconditioning.sound_speed is None else {
-            "sound_speed": case.time.preconditioning.sound_speed, **preconditioning_ended},
+        **watch.summary(),
         # closed domains and the Lagrangian frame conserve it to round-off (docs/schemes.md, "Closed pair weights"):
         # a change here is mass through a free side, or a defect
         "mass": {"start": start_mass, "final": final_mass, "relative_change": final_mass / start_mass - 1.0},
         "pair_weights": {"kind": case.scheme.pair_weights,
                          "closure": None if integrator.fixed_geometry is None else integrator.fixed_geometry.closure},
         "energy_guard": None if integrator.energy_guard is None else integrator.energy_guard.summary(step),
-        "mood": {**mood_stats, "enabled": sim.mood.enabled,
-                 "mean_fallback_fraction": mood_stats["fallback_particle_steps"] / (n * step) if step else 0.0},
+        "mood": mood.summary(sim.mood.enabled, n, step),
         "memory": {"peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
                    "state_bytes_per_particle": _bytes_per_particle(state),
                    "geometry_bytes_per_particle": integrator.geometry_bytes(state) // n},
     }
-    write_summary(run_dir / SUMMARY, summary)
-    reporter.finish(summary)
-    return RunResult(status, exit_code, message, run_dir, summary)
 
 
 def _extrapolate(extrapolator: SteadyExtrapolator, integrator, state: ParticleState, average: np.ndarray,
