@@ -31,13 +31,10 @@ from ..case.schema import (BlastInitial, CavityReference, CouetteReference, Exac
 from ..io import RUN_H5, SUMMARY, read_run, read_summary, snapshot_position
 from ..reference.exact_riemann import RiemannState, StiffenedGasRiemann, TaitRiemann
 from ..reference.radial_fv import solve_radial_stiffened, solve_radial_tait
+from .errors import CompareError
 from .norms import weighted_norms
 
 NORMS = ("L1", "L2", "Linf")
-
-
-class CompareError(ValueError):
-    pass
 
 
 @dataclass

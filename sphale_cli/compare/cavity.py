@@ -38,6 +38,7 @@ from ..mls_sampling import mls_interpolate
 from ..reference.fd_cavity import fine_grid_centrelines, fine_grid_reynolds
 from ..reference.ghia import available_reynolds, ghia_centrelines
 from ..reference.spectral_cavity import spectral_centrelines, spectral_reynolds
+from .errors import CompareError
 
 SUPPORT = 2.6     # MLS support radius 2h in particle spacings
 DENSE_POINTS = 101  # points per centreline in "centrelines_dense" (for the plot)
@@ -55,16 +56,11 @@ INDEPENDENT_REFERENCES = (
 INDEPENDENT_NAMES = tuple(reference[0] for reference in INDEPENDENT_REFERENCES)
 
 
-def _error(message: str) -> Exception:
-    from . import CompareError  # lazily: this module may be imported while the package initialises
-    return CompareError(message)
-
-
 def _lid_speed(case) -> float:
     try:
         return float(case.boundaries.top.velocity[0])
     except (AttributeError, TypeError, IndexError):
-        raise _error("cavity: the case has no boundaries.top.velocity (the lid)") from None
+        raise CompareError("cavity: the case has no boundaries.top.velocity (the lid)") from None
 
 
 def cavity_reynolds(case) -> float:
@@ -72,7 +68,7 @@ def cavity_reynolds(case) -> float:
     (_, _), (y0, y1) = case.particles.bounds
     mu, rho0 = float(case.fluid.viscosity), float(case.eos.rho0)
     if not mu > 0.0:
-        raise _error("cavity: fluid.viscosity must be positive to define Re")
+        raise CompareError("cavity: fluid.viscosity must be positive to define Re")
     return abs(_lid_speed(case)) * (float(y1) - float(y0)) * rho0 / mu
 
 
@@ -80,7 +76,7 @@ def _table_reynolds(re: float) -> int:
     for candidate in available_reynolds():
         if abs(re - candidate) <= 0.01 * candidate:
             return candidate
-    raise _error(f"cavity: Re = {re:.6g} has no Ghia et al. (1982) table; available: "
+    raise CompareError(f"cavity: Re = {re:.6g} has no Ghia et al. (1982) table; available: "
                  f"{', '.join(str(r) for r in available_reynolds())}")
 
 
@@ -111,7 +107,7 @@ def compare_cavity(run, reynolds: int | None = None, *, reference: dict | None =
     (x0, x1), (y0, y1) = [[float(a), float(b)] for a, b in case.particles.bounds]
     lid = _lid_speed(case)
     if lid == 0.0:
-        raise _error("cavity: the lid speed is zero, nothing to normalise by")
+        raise CompareError("cavity: the lid speed is zero, nothing to normalise by")
     if reynolds is None:
         reynolds = _table_reynolds(cavity_reynolds(case))
     ref = ghia_centrelines(int(reynolds)) if reference is None else \
@@ -136,7 +132,7 @@ def compare_cavity(run, reynolds: int | None = None, *, reference: dict | None =
         u_line = np.where(np.abs(y_pts - y1) <= tol_y, 1.0, np.where(np.abs(y_pts - y0) <= tol_y, 0.0, u_line))
         v_line = np.where((np.abs(x_pts - x0) <= tol_x) | (np.abs(x_pts - x1) <= tol_x), 0.0, v_line)
         if np.any(np.isnan(u_line)) or np.any(np.isnan(v_line)):
-            raise _error("cavity: the MLS fit failed at some centreline points (too few particles around them)")
+            raise CompareError("cavity: the MLS fit failed at some centreline points (too few particles around them)")
         return u_line, v_line
 
     u_line, v_line = lines(ref)

@@ -25,14 +25,10 @@ import numpy as np
 
 from ..agg import agg_pyplot
 from ..reference.analytic import couette_velocity, poiseuille_peak, poiseuille_velocity
+from .errors import CompareError
 from .norms import weighted_norms
 
 FLOWS = ("couette", "poiseuille")
-
-
-def _error(message: str) -> Exception:
-    from . import CompareError  # lazily: this module may be imported while the package initialises
-    return CompareError(message)
 
 
 def _case_value(case, path: str, what: str):
@@ -40,7 +36,7 @@ def _case_value(case, path: str, what: str):
     for name in path.split("."):
         value = getattr(value, name, None)
         if value is None:
-            raise _error(f"{what}: the case has no {path} (pass it to compare_channel explicitly)")
+            raise CompareError(f"{what}: the case has no {path} (pass it to compare_channel explicitly)")
     return value
 
 
@@ -49,18 +45,18 @@ def channel_parameters(case, flow: str, *, plate_velocity: float | None = None, 
     """The numbers the analytic profile needs; each missing one is read from the case."""
     flow = flow.lower()
     if flow not in FLOWS:
-        raise _error(f"flow = {flow!r}: expected one of {', '.join(FLOWS)}")
+        raise CompareError(f"flow = {flow!r}: expected one of {', '.join(FLOWS)}")
     if L is None or y0 is None:
         bounds = _case_value(case, "particles.bounds", "plate positions")
         if len(bounds) < 2:
-            raise _error(f"particles.bounds = {bounds}: a channel needs a 2D box (walls at y = ymin, ymax)")
+            raise CompareError(f"particles.bounds = {bounds}: a channel needs a 2D box (walls at y = ymin, ymax)")
         lo, hi = float(bounds[1][0]), float(bounds[1][1])
         y0 = lo if y0 is None else float(y0)
         L = hi - lo if L is None else float(L)
     if nu is None:
         nu = float(_case_value(case, "fluid.viscosity", "viscosity")) / float(_case_value(case, "eos.rho0", "rho0"))
     if not nu > 0.0:
-        raise _error(f"nu = {nu}: a channel flow needs a positive viscosity")
+        raise CompareError(f"nu = {nu}: a channel flow needs a positive viscosity")
     params = {"flow": flow, "L": float(L), "y0": float(y0), "nu": float(nu)}
     if flow == "couette":
         if plate_velocity is None:
@@ -73,7 +69,7 @@ def channel_parameters(case, flow: str, *, plate_velocity: float | None = None, 
         params["fx"] = float(fx)
         params["peak_speed"] = abs(poiseuille_peak(float(fx), float(L), float(nu)))
     if not params["peak_speed"] > 0.0:
-        raise _error(f"{flow}: the peak speed is zero (no plate velocity / body force), nothing to normalise by")
+        raise CompareError(f"{flow}: the peak speed is zero (no plate velocity / body force), nothing to normalise by")
     return params
 
 
@@ -100,7 +96,7 @@ def _row_spacing(case, fields: dict, L: float) -> float:
         return float(np.sqrt(np.mean(fields["volume"])))
     y = np.unique(fields["position"][:, 1])
     if y.size < 2:
-        raise _error("cannot tell the row spacing: fewer than two distinct y")
+        raise CompareError("cannot tell the row spacing: fewer than two distinct y")
     return float(np.median(np.diff(y)))
 
 
