@@ -567,21 +567,7 @@ class Integrator:
         viscous_in_rates = velocity_hessian is not None
         if self.viscous and not viscous_in_rates:
             with timer("viscous"):
-                correction = self._no_correction
-                if self.physics.viscous_operator == HESSIAN:
-                    velocity = np.ascontiguousarray(prim[:, 1:1 + self.physics.dim])
-                    fitted = hessians_at(everyone, geo.start, geo.index, geo.viscous_hess_w, velocity)
-                    hessian_viscous_rates(yk.V, prim, slopes[0], fitted, self.physics.viscosity, self.energy,
-                                          self._dVU_viscous)
-                elif self.physics.viscous_operator == CORRECTED:
-                    if geo is not self._corrected_for:
-                        self._correction = gradient_correction(geo.start, geo.index, geo.disp, geo.dist, geo.gradw,
-                                                               V_all)
-                        self._corrected_for = geo
-                    correction = self._correction
-                if self.physics.viscous_operator != HESSIAN:
-                    viscous_rates(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, V_all, prim, viscous_grad,
-                                  self.physics.viscosity, self.energy, correction, self._dVU_viscous)
+                self._viscous_rows(geo, yk.V, V_all, prim, slopes, viscous_grad, everyone)
 
         # the fast rates pass also updates VU when nothing changes the rates after it (Eulerian: x and V stay)
         update_in_rates = (self.plane_tait and (viscous_in_rates or not self.viscous) and self.preconditioning == 1.0
@@ -626,20 +612,7 @@ class Integrator:
         mood = self.mood
         if mood.enabled and self.top_order > self.lowest_order:
             with timer("mood_detect"):
-                bounds = plane_tait.local_bounds if self.plane_tait else local_bounds
-                lower, upper = bounds(geo.start, geo.index, U_read)
-                if mood.nad_bounds_include_step_start:
-                    if yk is y0:
-                        # the step's first stage: its bounds are y0's, for the stages that blend y0 back in
-                        self._step_start_bounds = (geo, lower, upper)
-                    elif a0 > 0.0:
-                        # the stage blends y0 back in: its admissible range spans both states' neighbourhoods
-                        start_geo, lower0, upper0 = self._step_start_bounds
-                        if start_geo is not geo:  # Lagrangian: y0 over this stage's neighbours
-                            lower0, upper0 = bounds(geo.start, geo.index,
-                                                    self._extended_conservative(y0, ghosts, bend))
-                        np.minimum(lower, lower0, out=lower)
-                        np.maximum(upper, upper0, out=upper)
+                lower, upper = self._nad_bounds(geo, U_read, y0, yk, a0, ghosts, bend)
                 shift = self._source_shift(prim[:n], a1 * stage_dt, Uk.shape[1])
             check = everyone
             while True:
@@ -664,6 +637,42 @@ class Integrator:
                 # again), so only those at the lowest order are left
                 unchecked = np.flatnonzero(ppd[:n] <= self.lowest_order)
         return out, ppd[:n], extra, unchecked
+
+    def _viscous_rows(self, geo: Geometry, V: np.ndarray, V_all: np.ndarray, prim: np.ndarray, slopes, viscous_grad,
+                      everyone: np.ndarray) -> None:
+        """The viscous rows into _dVU_viscous, by the case's operator, where the rates pass does not form them."""
+        correction = self._no_correction
+        if self.physics.viscous_operator == HESSIAN:
+            velocity = np.ascontiguousarray(prim[:, 1:1 + self.physics.dim])
+            fitted = hessians_at(everyone, geo.start, geo.index, geo.viscous_hess_w, velocity)
+            hessian_viscous_rates(V, prim, slopes[0], fitted, self.physics.viscosity, self.energy, self._dVU_viscous)
+            return
+        if self.physics.viscous_operator == CORRECTED:
+            if geo is not self._corrected_for:
+                self._correction = gradient_correction(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, V_all)
+                self._corrected_for = geo
+            correction = self._correction
+        viscous_rates(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, V_all, prim, viscous_grad,
+                      self.physics.viscosity, self.energy, correction, self._dVU_viscous)
+
+    def _nad_bounds(self, geo: Geometry, U_read: np.ndarray, y0: ParticleState, yk: ParticleState, a0: float,
+                    ghosts, bend):
+        """The NAD's admissible range of each particle: the extrema of U over its neighbourhood, and, where
+        mood.nad_bounds takes in the step's start and the stage blends y0 back in, of y0's too."""
+        bounds = plane_tait.local_bounds if self.plane_tait else local_bounds
+        lower, upper = bounds(geo.start, geo.index, U_read)
+        if self.mood.nad_bounds_include_step_start:
+            if yk is y0:
+                # the step's first stage: its bounds are y0's, for the stages that blend y0 back in
+                self._step_start_bounds = (geo, lower, upper)
+            elif a0 > 0.0:
+                # the stage blends y0 back in: its admissible range spans both states' neighbourhoods
+                start_geo, lower0, upper0 = self._step_start_bounds
+                if start_geo is not geo:  # Lagrangian: y0 over this stage's neighbours
+                    lower0, upper0 = bounds(geo.start, geo.index, self._extended_conservative(y0, ghosts, bend))
+                np.minimum(lower, lower0, out=lower)
+                np.maximum(upper, upper0, out=upper)
+        return lower, upper
 
     def _slopes(self, geo: Geometry, prim: np.ndarray, n: int, bend: np.ndarray | None):
         """MLS derivatives of prim (fluid rows, then the ghosts' by the chain rule), the ghosts' slip images, the
