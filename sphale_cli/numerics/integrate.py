@@ -609,34 +609,43 @@ class Integrator:
         evaluate(everyone, "fluxes")
         extra = 0
         unchecked = None
-        mood = self.mood
-        if mood.enabled and self.top_order > self.lowest_order:
+        if self.mood.enabled and self.top_order > self.lowest_order:
             with timer("mood_detect"):
                 lower, upper = self._nad_bounds(geo, U_read, y0, yk, a0, ghosts, bend)
                 shift = self._source_shift(prim[:n], a1 * stage_dt, Uk.shape[1])
-            check = everyone
-            while True:
-                with timer("mood_detect"):
-                    flagged = detect(check, ppd, self.lowest_order, out.VU, out.V, out.x, lower, upper,
-                                     mood.delta_abs, mood.delta_rel, shift, mood.pad, mood.nad,
-                                     self.physics.eos_kind, self.physics.eos)
-                if flagged.size and mood.smooth_extrema:
-                    with timer("mood_detect"):
-                        flagged = self._not_smooth(flagged, out, geo, ghosts, lower, upper, shift)
-                if flagged.size == 0:
-                    break
-                with timer("mood_detect"):
-                    _lower_orders(flagged, ppd, self.next_order)
-                    if ghosts is not None:
-                        ppd[n:] = ppd[ghosts.source]
-                    check = neighbourhood(flagged, geo.start, geo.index, n)
-                evaluate(check, "mood_recompute")
-                extra += 1
-            if mood.pad:
+            extra = self._mood_loop(evaluate, everyone, out, ppd, geo, lower, upper, shift)
+            if self.mood.pad:
                 # the PAD has checked the final state of every particle it could still lower (a recomputed one
                 # again), so only those at the lowest order are left
                 unchecked = np.flatnonzero(ppd[:n] <= self.lowest_order)
         return out, ppd[:n], extra, unchecked
+
+    def _mood_loop(self, evaluate, everyone: np.ndarray, out: ParticleState, ppd: np.ndarray, geo: Geometry, lower,
+                   upper, shift) -> int:
+        """MOOD's a posteriori loop over the stage's candidate out: detect the particles it does not admit, lower
+        their order (ppd, in place), evaluate their neighbourhoods again, until none is flagged; how many times it
+        evaluated again."""
+        mood, timer, ghosts = self.mood, self.timer, geo.ghosts
+        n = out.V.size
+        check = everyone
+        extra = 0
+        while True:
+            with timer("mood_detect"):
+                flagged = detect(check, ppd, self.lowest_order, out.VU, out.V, out.x, lower, upper,
+                                 mood.delta_abs, mood.delta_rel, shift, mood.pad, mood.nad,
+                                 self.physics.eos_kind, self.physics.eos)
+            if flagged.size and mood.smooth_extrema:
+                with timer("mood_detect"):
+                    flagged = self._not_smooth(flagged, out, geo, ghosts, lower, upper, shift)
+            if flagged.size == 0:
+                return extra
+            with timer("mood_detect"):
+                _lower_orders(flagged, ppd, self.next_order)
+                if ghosts is not None:
+                    ppd[n:] = ppd[ghosts.source]
+                check = neighbourhood(flagged, geo.start, geo.index, n)
+            evaluate(check, "mood_recompute")
+            extra += 1
 
     def _viscous_rows(self, geo: Geometry, V: np.ndarray, V_all: np.ndarray, prim: np.ndarray, slopes, viscous_grad,
                       everyone: np.ndarray) -> None:
