@@ -167,6 +167,27 @@ def test_cavity_reaches_a_steady_state_that_matches_ghia(tmp_path):
     assert errors["v_centreline"]["rms"] < 2.25 * 6.9e-3, errors
 
 
+def test_cavity_with_mood_on_from_rest_reaches_its_steady_state_with_only_the_lid_corners_at_order_1(tmp_path):
+    """MOOD on from rest, with the NAD's absolute tolerance at 1e-2 of the initial magnitudes instead of the paper's
+    1e-4: the NAD no longer flags the spin-up's new extrema, only the two particles at the lid's ends, where the
+    velocity jumps from the lid's to the wall's (the paper's Fig. 21 corners). Those two stay at order 1 and
+    everything else at order 3, and the run stops on its own steady-state test. Its error against Ghia is held to
+    the MOOD-free test's bounds above; with the paper's tolerance 17% of the particles fall back and the
+    centreline RMS is 7.4e-2 (docs/schemes.md, "MOOD in the cavity")."""
+    result, report = run_case(tmp_path, "cases/ci/cavity_re100.toml", "particles.count=[20, 20]", "output.every=60.0",
+                              "mood.enabled=true", "mood.nad_absolute=1e-2")
+    assert result.status == "steady", result.message
+    fields = load_run(result.run_dir).fields
+    assert all(np.all(np.isfinite(v)) for v in fields.values())
+    fallen = fields["position"][fields["order"] < 3]
+    dx = 1.0 / 20
+    assert sorted(map(tuple, np.round(fallen / dx - 0.5).astype(int))) == [(0, 19), (19, 19)], fallen
+    assert result.summary["mood"]["max_fallbacks_in_a_step"] <= 2, result.summary["mood"]
+    errors = report["errors"]
+    assert errors["u_centreline"]["rms"] < 2.25 * 8.1e-3, errors
+    assert errors["v_centreline"]["rms"] < 2.25 * 6.9e-3, errors
+
+
 def test_cavity_with_the_wall_curvature_ghosts_reaches_its_steady_state_with_its_mass(tmp_path):
     """The ghosts of the Re 400 and Re 1000 cases (the curvature at the wall, from the first two rows) on the
     test-sized cavity: it stops on its steady-state test with finite fields and the mass it started with, a closed
