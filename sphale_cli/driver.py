@@ -282,7 +282,8 @@ class _SteadyWatch:
         self.extrapolator = (SteadyExtrapolator(self.acceleration.rank, self.acceleration.start,
                                                 self.acceleration.stop_factor * self.tolerance, dim)
                              if self.acceleration.kind == "rre" else None)
-        self.window_sum = np.zeros_like(state.VU)  # the time integral of VU over the open window
+        # the time integral of VU over the open window, which RRE extrapolates from
+        self.window_sum = None if self.extrapolator is None else np.zeros_like(state.VU)
         self.last_change = None
         self.preconditioning_sound_speed = case.time.preconditioning.sound_speed
         self.preconditioning_ended = {"ended_at_step": None, "ended_at_time": None}  # where its pseudo-time ended

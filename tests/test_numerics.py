@@ -517,11 +517,12 @@ def normal_flux_by_hand(q, n, wn, kind, eos):
     return F - wn * U, U, F
 
 
-def call_rusanov(qL, qR, n, wn, kind, eos):
+def call_rusanov(qL, qR, n, wn, kind, eos, low_mach=False, mach_floor=0.0):
+    """flux.local_lax_friedrichs on plain sequences: Rusanov's flux, or with low_mach the low-Mach one."""
     nvar = len(qL)  # Tait: (rho, u) -> (rho, rho u); stiffened: (rho, u, p) -> (rho, rho u, rho E)
     out = np.empty(nvar)
     local_lax_friedrichs(np.asarray(qL, float), np.asarray(qR, float), np.asarray(n, float), float(wn), n.size, kind,
-                         eos, np.empty(nvar), np.empty(nvar), out, False, 0.0, 0.0)
+                         eos, np.empty(nvar), np.empty(nvar), out, low_mach, mach_floor, 0.0)
     return out
 
 
@@ -1231,10 +1232,7 @@ def test_low_mach_flux_is_consistent_antisymmetric_and_less_dissipative(kind, di
     rng = np.random.default_rng(41 + dim + 2 * kind)
 
     def low_mach(qL, qR, n, wn):
-        out = np.empty(len(qL))
-        local_lax_friedrichs(np.asarray(qL, float), np.asarray(qR, float), np.asarray(n, float), float(wn), n.size,
-                             kind, eos, np.empty(len(qL)), np.empty(len(qL)), out, True, 0.01, 0.0)
-        return out
+        return call_rusanov(qL, qR, n, wn, kind, eos, low_mach=True, mach_floor=0.01)
 
     states = list(flux_states(kind, dim, rng, 8))
     for q in states:

@@ -77,7 +77,7 @@ def _table_reynolds(re: float) -> int:
         if abs(re - candidate) <= 0.01 * candidate:
             return candidate
     raise CompareError(f"cavity: Re = {re:.6g} has no Ghia et al. (1982) table; available: "
-                 f"{', '.join(str(r) for r in available_reynolds())}")
+                       f"{', '.join(str(r) for r in available_reynolds())}")
 
 
 def _case_reynolds_or_none(case) -> float | None:

@@ -611,7 +611,7 @@ class Integrator:
         unchecked = None
         if self.mood.enabled and self.top_order > self.lowest_order:
             with timer("mood_detect"):
-                lower, upper = self._nad_bounds(geo, U_read, y0, yk, a0, ghosts, bend)
+                lower, upper = self._nad_bounds(geo, U_read, y0, yk, a0, bend)
                 shift = self._source_shift(prim[:n], a1 * stage_dt, Uk.shape[1])
             extra = self._mood_loop(evaluate, everyone, out, ppd, geo, lower, upper, shift)
             if self.mood.pad:
@@ -664,8 +664,7 @@ class Integrator:
         viscous_rates(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, V_all, prim, viscous_grad,
                       self.physics.viscosity, self.energy, correction, self._dVU_viscous)
 
-    def _nad_bounds(self, geo: Geometry, U_read: np.ndarray, y0: ParticleState, yk: ParticleState, a0: float,
-                    ghosts, bend):
+    def _nad_bounds(self, geo: Geometry, U_read: np.ndarray, y0: ParticleState, yk: ParticleState, a0: float, bend):
         """The NAD's admissible range of each particle: the extrema of U over its neighbourhood, and, where
         mood.nad_bounds takes in the step's start and the stage blends y0 back in, of y0's too."""
         bounds = plane_tait.local_bounds if self.plane_tait else local_bounds
@@ -678,7 +677,7 @@ class Integrator:
                 # the stage blends y0 back in: its admissible range spans both states' neighbourhoods
                 start_geo, lower0, upper0 = self._step_start_bounds
                 if start_geo is not geo:  # Lagrangian: y0 over this stage's neighbours
-                    lower0, upper0 = bounds(geo.start, geo.index, self._extended_conservative(y0, ghosts, bend))
+                    lower0, upper0 = bounds(geo.start, geo.index, self._extended_conservative(y0, geo.ghosts, bend))
                 np.minimum(lower, lower0, out=lower)
                 np.maximum(upper, upper0, out=upper)
         return lower, upper
