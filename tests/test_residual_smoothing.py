@@ -1,6 +1,7 @@
 """Implicit residual smoothing for steady runs: on a periodic lattice a Fourier mode of the rates is an eigenvector
 of the neighbour average, damped by the Jacobi recurrence of its eigenvalue; constants and totals are kept; a
-Couette start-up reaches the same steady profile in far fewer steps; and the case refuses what it cannot do."""
+Couette start-up reaches the same steady profile in far fewer steps; MOOD's recomputations smooth the whole field
+again; and the case refuses what it cannot do."""
 import numpy as np
 import pytest
 
@@ -88,16 +89,38 @@ def test_couette_with_smoothed_rates_reaches_the_same_linear_profile_in_fewer_th
     assert abs((rho * V).sum() - 0.5) < 1e-12 * fast.summary["steps"]
 
 
+def test_mood_over_smoothed_rates_ends_where_one_evaluation_at_its_final_orders_ends():
+    """A smoothed rate depends on the raw rates of every neighbour within the sweeps' reach, so when MOOD lowers some
+    orders and solves their neighbourhoods again, the whole field is smoothed again from the raw rates with those
+    rows replaced. The stage's candidate must then be the one a single evaluation at MOOD's final orders gives, bit
+    for bit. The 20 x 20 cavity's first stage from rest at CFL 4 (eps = 2), where MOOD lowers particles along the
+    lid, against an integrator without MOOD whose MLS fits are marked failed at exactly those particles, so that
+    they start (and stay) at order 1. Smoothing only the first evaluation made this run's density negative by its
+    third step."""
+    overrides = ["particles.count=[20, 20]", "mood.nad_absolute=1e-2", "time.residual_smoothing.coefficient=2.0",
+                 "time.integrator='ssprk43'", "time.cfl=4.0"]
+    case = load_case("cases/ci/cavity_re100.toml", overrides + ["mood.enabled=true"])
+    sim = assemble(case)
+    state = sim.initial
+    dt = sim.integrator.stable_dt(state, case.time.cfl, case.time.viscous_cfl)
+    candidate, order, recomputations, _ = sim.integrator._stage(state, state, dt, 0.0, 1.0)
+    lowered = order < 3
+    assert recomputations > 0 and lowered.any(), "set-up: MOOD lowered nothing (recomputation not exercised)"
+    once = assemble(load_case("cases/ci/cavity_re100.toml", overrides + ["mood.enabled=false"])).integrator
+    once.fixed_geometry.mls_ok[lowered] = False
+    candidate_once, order_once, _, _ = once._stage(state, state, dt, 0.0, 1.0)
+    assert np.array_equal(order_once, order)
+    assert np.array_equal(candidate_once.VU, candidate.VU)
+
+
 @pytest.mark.parametrize("overrides, message", [
-    (["time.steady_tolerance=1e-3", "time.residual_smoothing.coefficient=1.0"],
-     "time.residual_smoothing.coefficient = 1 needs mood.enabled = false"),
     (["mood.enabled=false", "time.residual_smoothing.coefficient=1.0"],
      "time.residual_smoothing.coefficient = 1 needs time.steady_tolerance"),
     (["mood.enabled=false", "time.steady_tolerance=1e-3", "time.residual_smoothing.coefficient=1.0",
       "time.integrator='ssprk3'", "time.cfl=2.5"],
      r"time.cfl = 2.5 is not allowed: with integrator = 'ssprk3' it must lie in \(0, 2\]"),
 ])
-def test_smoothing_outside_a_steady_eulerian_run_without_mood_is_an_error_naming_the_field(overrides, message):
+def test_smoothing_outside_a_steady_run_or_past_its_cfl_limit_is_an_error_naming_the_field(overrides, message):
     with pytest.raises(CaseError, match=message):
         load_case("cases/ci/taylor_green_re100_dx50.toml", overrides)
 

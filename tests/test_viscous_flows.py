@@ -1,5 +1,6 @@
 """Viscous flow and walls: Taylor-Green convergence, Couette/Poiseuille against their series,
 no-slip walls, the cavity's vortex, and that inviscid scenes carry none of it."""
+import json
 import math
 
 import numpy as np
@@ -167,22 +168,44 @@ def test_cavity_reaches_a_steady_state_that_matches_ghia(tmp_path):
     assert errors["v_centreline"]["rms"] < 2.25 * 6.9e-3, errors
 
 
-def test_cavity_with_mood_on_from_rest_reaches_its_steady_state_with_only_the_lid_corners_at_order_1(tmp_path):
+MOOD_CAVITY = ("cases/ci/cavity_re100.toml", "particles.count=[20, 20]", "output.every=60.0", "mood.enabled=true",
+               "mood.nad_absolute=1e-2")
+SMOOTHED = ("time.residual_smoothing.coefficient=2.0", "time.integrator='ssprk43'", "time.cfl=4.0")
+
+
+@pytest.fixture(scope="module")
+def mood_cavity(tmp_path_factory):
+    """The 20 x 20 cavity with MOOD on from rest at nad_absolute = 1e-2, plain (the case's SSP RK3 at CFL 0.4) and
+    with smoothed rates at ten times the step. Their steady states are not the same: the corners fall back in two
+    of three stages and in three of four, and the NAD's violation there grows with the step (docs/schemes.md,
+    "MOOD and the step")."""
+    tmp = tmp_path_factory.mktemp("mood_cavity")
+    return {"plain": run_case(tmp, *MOOD_CAVITY), "smoothed": run_case(tmp, *MOOD_CAVITY, *SMOOTHED)}
+
+
+# the impulsive start at ten times the step: its first four steps (to t = 0.14 s) lower up to 30 particles along the
+# lid, where the shear layer forms within one step
+@pytest.mark.parametrize("stepping, settled_after", [("plain", 0.0), ("smoothed", 0.2)])
+def test_cavity_with_mood_on_from_rest_reaches_its_steady_state_with_only_the_lid_corners_at_order_1(mood_cavity,
+                                                                                                   stepping,
+                                                                                                   settled_after):
     """MOOD on from rest, with the NAD's absolute tolerance at 1e-2 of the initial magnitudes instead of the paper's
     1e-4: the NAD no longer flags the spin-up's new extrema, only the two particles at the lid's ends, where the
     velocity jumps from the lid's to the wall's (the paper's Fig. 21 corners). Those two stay at order 1 and
-    everything else at order 3, and the run stops on its own steady-state test. Its error against Ghia is held to
-    the MOOD-free test's bounds above; with the paper's tolerance 17% of the particles fall back and the
-    centreline RMS is 7.4e-2 (docs/schemes.md, "MOOD in the cavity")."""
-    result, report = run_case(tmp_path, "cases/ci/cavity_re100.toml", "particles.count=[20, 20]", "output.every=60.0",
-                              "mood.enabled=true", "mood.nad_absolute=1e-2")
+    everything else at order 3, and the run stops on its own steady-state test with the mass of a closed box. Its
+    error against Ghia is held to the MOOD-free test's bounds above; with the paper's tolerance 17% of the
+    particles fall back and the centreline RMS is 7.4e-2 (docs/schemes.md, "MOOD in the cavity"). The same with
+    smoothed rates, where each MOOD recomputation smooths the whole field again."""
+    result, report = mood_cavity[stepping]
     assert result.status == "steady", result.message
     fields = load_run(result.run_dir).fields
     assert all(np.all(np.isfinite(v)) for v in fields.values())
     fallen = fields["position"][fields["order"] < 3]
-    dx = 1.0 / 20
-    assert sorted(map(tuple, np.round(fallen / dx - 0.5).astype(int))) == [(0, 19), (19, 19)], fallen
-    assert result.summary["mood"]["max_fallbacks_in_a_step"] <= 2, result.summary["mood"]
+    assert sorted(map(tuple, np.round(fallen * 20 - 0.5).astype(int))) == [(0, 19), (19, 19)], fallen
+    events = [json.loads(line) for line in (result.run_dir / "log.jsonl").read_text().splitlines()]
+    fallbacks = [e["fallbacks"] for e in events if "fallbacks" in e and e["time"] > settled_after]
+    assert len(fallbacks) > 0.9 * result.summary["steps"] and max(fallbacks) <= 2, max(fallbacks)
+    assert abs(float(fields["density"] @ fields["volume"]) - 1.0) < 1e-12
     errors = report["errors"]
     assert errors["u_centreline"]["rms"] < 2.25 * 8.1e-3, errors
     assert errors["v_centreline"]["rms"] < 2.25 * 6.9e-3, errors

@@ -412,8 +412,9 @@ class ResidualSmoothing(Section):
         description="eps of (1 + eps) Rs_i - eps sum_j a_ij Rs_j = R_i, a_ij a top-hat average over the fluid "
                     "neighbours: the rates' grid-scale modes are damped about 1 + eps times, the smooth ones "
                     "barely, so the step may grow where only the steady state is judged. 0: off (the rates as "
-                    "they are). Needs time.steady_tolerance, the Eulerian frame and mood.enabled = false; cfl "
-                    "may then reach (1 + eps) times the integrator's SSP coefficient.")
+                    "they are). Needs time.steady_tolerance and the Eulerian frame; cfl may then reach (1 + eps) "
+                    "times the integrator's SSP coefficient. With MOOD on, each recomputation of flagged "
+                    "neighbourhoods smooths the whole field again.")
     sweeps: int = Field(2, ge=1, le=20, description="Jacobi sweeps of that system per rate evaluation, each one "
                                                     "neighbour sum per conservative variable.")
 
@@ -574,9 +575,6 @@ class Case(Section):
         if smoothing > 0.0 and self.frame.kind != "eulerian":
             raise ValueError(f"time.residual_smoothing.coefficient = {smoothing:g} needs frame.kind = 'eulerian' "
                              f"(not {self.frame.kind!r}): it averages over neighbourhoods built once")
-        if smoothing > 0.0 and self.mood.enabled:
-            raise ValueError(f"time.residual_smoothing.coefficient = {smoothing:g} needs mood.enabled = false: "
-                             "MOOD re-evaluates flagged particles alone, and the smoothed rates couple them all")
         self._check_preconditioning()
         if isinstance(self.initial, RiemannInitial):
             self._check_riemann(self.initial, dim)

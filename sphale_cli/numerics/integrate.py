@@ -596,7 +596,14 @@ class Integrator:
                     add_rows(active, self._dVU, self._dVU_viscous)
                 if self.preconditioning < 1.0:
                     precondition_rates(active, self.preconditioning, prim, self._dVU)
-                if self.residual_smoothing > 0.0 and active is everyone:
+                if self.residual_smoothing > 0.0:
+                    if active is not everyone:
+                        # MOOD's recomputed rows replace theirs among the stage's raw rates, and the whole field is
+                        # smoothed again: the smoothing couples every particle's rate to its neighbours'
+                        raw = self._smoothing_work[0]
+                        raw[active] = self._dVU[active]
+                        self._dVU[:] = raw
+                        active = everyone
                     smooth_rates(self._smoothing_neighbours, yk.V, self.residual_smoothing, self.smoothing_sweeps,
                                  self._dVU, self._smoothing_work)
                 if active is everyone and update_in_rates:
@@ -643,8 +650,10 @@ class Integrator:
                 _lower_orders(flagged, ppd, self.next_order)
                 if ghosts is not None:
                     ppd[n:] = ppd[ghosts.source]
-                check = neighbourhood(flagged, geo.start, geo.index, n)
-            evaluate(check, "mood_recompute")
+                recompute = neighbourhood(flagged, geo.start, geo.index, n)
+            evaluate(recompute, "mood_recompute")
+            # smoothed rates change every candidate, so all are checked again
+            check = everyone if self.residual_smoothing > 0.0 else recompute
             extra += 1
 
     def _viscous_rows(self, geo: Geometry, V: np.ndarray, V_all: np.ndarray, prim: np.ndarray, slopes, viscous_grad,
