@@ -9,11 +9,12 @@ loaded), with the solver phases apart, for:
   also with the paper's scheme (Rusanov, eq. 9), to show what the quartic-Hessian viscous
   operator and the low-Mach flux cost;
 - the lid-driven cavity Re 100 at 50 x 50 and 100 x 100 (walls: ghost refresh included), and at
-  100 x 100 also with the generic kernels in place of the 2D Tait fast path (numerics/plane_tait.py,
-  bit-identical), to show what the fast path saves, and with low-Mach preconditioning, to show what a step of
-  it costs. On the fast path the Hessian viscous operator's velocity Hessian is formed in the
-  derivative pass and its rows in the rates pass, so their cost sits in the mls_derivatives and fluxes
-  columns, and the viscous column reads zero (the paper's operator, eq. 9, keeps its own pass and column).
+  100 x 100 also with MOOD on (at nad_absolute = 1e-2, as the Re 400 and Re 1000 cases ship), with the
+  generic kernels in place of the 2D Tait fast path (numerics/plane_tait.py, bit-identical), to show what
+  the fast path saves, and with low-Mach preconditioning, to show what a step of it costs. On the fast
+  path the Hessian viscous operator's velocity Hessian is formed in the derivative pass and its rows in
+  the rates pass, so their cost sits in the mls_derivatives and fluxes columns, and the viscous column
+  reads zero (the paper's operator, eq. 9, keeps its own pass and column).
 """
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ from sphale_cli.case import load_case
 
 PHASES = ("mls_derivatives", "viscous", "fluxes", "mood_detect", "mood_recompute")
 # the figures are per full three-stage step (the issue's measure), whatever integrator a case ships with, and
-# without the residual smoothing of the steady cavities (a pseudo-time device, refused with MOOD on)
+# without the residual smoothing of the steady cavities (a pseudo-time device: its larger step is not counted)
 THREE_STAGE = ['time.integrator="ssprk3"', "time.cfl=0.4", 'mood.nad_bounds="stage"',
                "time.residual_smoothing.coefficient=0.0"]
 # the paper's kernel, beta = 2, with the MLS weight equal to it (support 4): the shipped 100 x 100 cavity is at beta 1.5
@@ -40,8 +41,11 @@ RUNS = [
     ("  same, inviscid", "cases/taylor_green_re100.toml", ["fluid.viscosity=0.0", 'reference = { kind = "none" }']),
     ("cavity Re100 50x50", "cases/cavity_re100.toml", ["particles.count=[50, 50]"]),
     ("  same, the paper's scheme", "cases/cavity_re100.toml",
-     ["particles.count=[50, 50]", 'scheme.wall_extrapolation="linear"', "mood.enabled=true"] + PAPER_SCHEME),
+     ["particles.count=[50, 50]", 'scheme.wall_extrapolation="linear"', "mood.enabled=true",
+      "mood.nad_absolute=1e-4"] + PAPER_SCHEME),
     ("cavity Re100 100x100", "cases/cavity_re100.toml", []),
+    # MOOD as the Re 400 and Re 1000 cavities ship it: the lid corners fall back in these first steps from rest
+    ("  same, MOOD on (nad 1e-2)", "cases/cavity_re100.toml", ["mood.enabled=true"]),
     ("  same, generic kernels", "cases/cavity_re100.toml", [], False),
     # one pass over the rates a stage (numerics/preconditioning.py); the longer step it allows is not counted here
     ("  same, preconditioned c'=4", "cases/cavity_re100.toml", ["time.preconditioning.sound_speed=4.0"]),
