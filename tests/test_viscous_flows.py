@@ -25,6 +25,10 @@ def run_case(tmp_path, case_file, *overrides):
     return result, compare_run(load_run(result.run_dir))
 
 
+def _log(result) -> list[dict]:
+    return [json.loads(line) for line in (result.run_dir / "log.jsonl").read_text().splitlines()]
+
+
 @pytest.fixture(scope="module")
 def taylor_green(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("tg")
@@ -202,13 +206,34 @@ def test_cavity_with_mood_on_from_rest_reaches_its_steady_state_with_only_the_li
     assert all(np.all(np.isfinite(v)) for v in fields.values())
     fallen = fields["position"][fields["order"] < 3]
     assert sorted(map(tuple, np.round(fallen * 20 - 0.5).astype(int))) == [(0, 19), (19, 19)], fallen
-    events = [json.loads(line) for line in (result.run_dir / "log.jsonl").read_text().splitlines()]
-    fallbacks = [e["fallbacks"] for e in events if "fallbacks" in e and e["time"] > settled_after]
+    fallbacks = [e["fallbacks"] for e in _log(result) if "fallbacks" in e and e["time"] > settled_after]
     assert len(fallbacks) > 0.9 * result.summary["steps"] and max(fallbacks) <= 2, max(fallbacks)
     assert abs(float(fields["density"] @ fields["volume"]) - 1.0) < 1e-12
     errors = report["errors"]
     assert errors["u_centreline"]["rms"] < 2.25 * 8.1e-3, errors
     assert errors["v_centreline"]["rms"] < 2.25 * 6.9e-3, errors
+
+
+def test_the_re400_cavity_with_mood_on_ends_in_the_steady_state_of_its_scheme_without_mood(tmp_path):
+    """The Re 400 case as it ships (wall-curvature ghosts, beta 1.5, smoothed and preconditioned pseudo-time, MOOD on
+    at nad_absolute = 1e-2) at 20 x 20: MOOD lowers particles along the lid in the impulsive start's first steps
+    only, ends with every particle at order 3, and so in the steady state of the same scheme without MOOD. Each run
+    stops below the case's 1e-5 /s, and its slowest mode decays at lambda (the smallest steady_decay_rate the
+    MOOD-free run logs, about 0.23 /s), so each stands within 1e-5 / lambda of that state (volume-weighted L2 over
+    the norm) and the two within twice that. Measured 5.4e-6."""
+    runs = {mood: run_case(tmp_path, "cases/cavity_re400.toml", "particles.count=[20, 20]", "output.every=100.0",
+                           f"mood.enabled={mood}")[0] for mood in ("true", "false")}
+    assert all(r.status == "steady" for r in runs.values()), [r.message for r in runs.values()]
+    lowered = [e for e in _log(runs["true"]) if e.get("fallbacks")]
+    assert lowered and max(e["time"] for e in lowered) < 0.5, lowered
+    with_mood, without = (load_run(runs[k].run_dir).fields for k in ("true", "false"))
+    assert np.all(with_mood["order"] == 3)
+    decay = min(e["steady_decay_rate"] for e in _log(runs["false"]) if "steady_decay_rate" in e)
+    volume = without["volume"][:, None]
+    distance = np.sqrt(np.sum(volume * (with_mood["velocity"] - without["velocity"]) ** 2)
+                       / np.sum(volume * without["velocity"] ** 2))
+    assert distance < 2 * 1e-5 / decay, (distance, decay)
+    assert abs(float(with_mood["density"] @ with_mood["volume"]) - 1.0) < 1e-12
 
 
 def test_cavity_with_the_wall_curvature_ghosts_reaches_its_steady_state_with_its_mass(tmp_path):
