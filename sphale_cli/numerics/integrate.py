@@ -598,8 +598,8 @@ class Integrator:
                     precondition_rates(active, self.preconditioning, prim, self._dVU)
                 if self.residual_smoothing > 0.0:
                     if active is not everyone:
-                        # MOOD's recomputed rows replace theirs among the stage's raw rates, and the whole field is
-                        # smoothed again: the smoothing couples every particle's rate to its neighbours'
+                        # MOOD's recomputed rows replace theirs among the stage's raw rates (kept by smooth_rates),
+                        # and the whole field is smoothed again: smoothing couples every rate to its neighbours'
                         raw = self._smoothing_work[0]
                         raw[active] = self._dVU[active]
                         self._dVU[:] = raw

@@ -102,7 +102,8 @@ def _restore_totals(V, raw, smoothed):
 
 def smooth_rates(neighbours, V, eps: float, sweeps: int, dVU: np.ndarray, work: np.ndarray) -> None:
     """Replace the extensive rates dVU (one row per fluid particle) by the smoothed ones, in place; neighbours is
-    smoothing_neighbours' result; work is a scratch array of three dVU-shaped slabs."""
+    smoothing_neighbours' result; work is a scratch array of three dVU-shaped slabs, of which work[0] keeps the raw
+    rates afterwards (a MOOD recomputation replaces its rows there and smooths again)."""
     raw, spare, other = work[0], work[1], work[2]
     raw[:] = dVU
     current = raw  # the first sweep starts from Rs = R
