@@ -574,6 +574,7 @@ class Integrator:
                            and self.residual_smoothing == 0.0)
 
         def evaluate(active, phase):
+            """The rates of the rows active and their candidates in out; the rows whose candidates changed."""
             with timer(phase):
                 pairs = self._unsolved
                 if active is everyone and self.plane_tait:
@@ -612,6 +613,7 @@ class Integrator:
                 else:
                     _combine(active, a0, a1, stage_dt, self.physics.lagrangian, y0.x, y0.V, y0.VU, yk.x, yk.V,
                              yk.VU, self._dx, self._dV, self._dVU, out.x, out.V, out.VU)
+            return active
 
         evaluate(everyone, "fluxes")
         extra = 0
@@ -630,8 +632,8 @@ class Integrator:
     def _mood_loop(self, evaluate, everyone: np.ndarray, out: ParticleState, ppd: np.ndarray, geo: Geometry, lower,
                    upper, shift) -> int:
         """MOOD's a posteriori loop over the stage's candidate out: detect the particles it does not admit, lower
-        their order (ppd, in place), evaluate their neighbourhoods again, until none is flagged; how many times it
-        evaluated again."""
+        their order (ppd, in place), evaluate their neighbourhoods again and check the candidates that changed,
+        until none is flagged; how many times it evaluated again."""
         mood, timer, ghosts = self.mood, self.timer, geo.ghosts
         n = out.V.size
         check = everyone
@@ -651,9 +653,7 @@ class Integrator:
                 if ghosts is not None:
                     ppd[n:] = ppd[ghosts.source]
                 recompute = neighbourhood(flagged, geo.start, geo.index, n)
-            evaluate(recompute, "mood_recompute")
-            # smoothed rates change every candidate, so all are checked again
-            check = everyone if self.residual_smoothing > 0.0 else recompute
+            check = evaluate(recompute, "mood_recompute")
             extra += 1
 
     def _viscous_rows(self, geo: Geometry, V: np.ndarray, V_all: np.ndarray, prim: np.ndarray, slopes, viscous_grad,
