@@ -83,8 +83,8 @@ def test_every_pair_is_listed_once_and_read_by_both_of_its_rows():
     assert np.array_equal(first[entry_pair], low) and np.array_equal(second[entry_pair], high)
     assert np.count_nonzero(geo.index > rows) == first.size  # no pair missing, none twice
     k = np.flatnonzero(geo.index > rows)
-    assert np.array_equal(shape[4], geo.dist[k])
-    assert np.array_equal(shape[0], geo.disp[k, 0] / geo.dist[k])
+    assert np.array_equal(shape[:, 4], geo.dist[k])
+    assert np.array_equal(shape[:, 0], geo.disp[k, 0] / geo.dist[k])
 
 
 def test_the_slp_vectorised_kernels_leave_numba_s_setting_as_it_was():

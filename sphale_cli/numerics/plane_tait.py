@@ -193,8 +193,10 @@ def _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, n0, n1, eos, water, scale, low
 @nb.njit(cache=True)
 def half_pairs(start, index, disp, dist, mate):
     """Each pair of the fixed geometry once, solved from its lower-index particle (a ghost neighbour always has
-    the higher index): its two particles, its (n_x, n_y, d_x / 2, d_y / 2, r), and per neighbour entry the pair
-    whose flux that row reads; coincident particles read pair n_pairs, a row of zeros."""
+    the higher index): its two particles, its shape (n_x, n_y, d_x / 2, d_y / 2, r) in a row of its own (read
+    together: 5 x n_pairs, five streams, took the pair kernel 1.2 times as long on Taylor-Green dx = 1/100), and
+    per neighbour entry the pair whose flux that row reads; coincident particles read pair n_pairs, a row of
+    zeros."""
     n = start.size - 1
     n_pairs = 0
     for i in range(n):
@@ -204,7 +206,7 @@ def half_pairs(start, index, disp, dist, mate):
     # 32-bit like the neighbour index: 1.8 kB a particle at 46 neighbours, with the flux rows
     first = np.empty(n_pairs, dtype=np.int32)
     second = np.empty(n_pairs, dtype=np.int32)
-    shape = np.empty((5, n_pairs))
+    shape = np.empty((n_pairs, 5))
     entry_pair = np.full(index.size, n_pairs, dtype=np.int32)
     p = 0
     for i in range(n):
@@ -213,11 +215,11 @@ def half_pairs(start, index, disp, dist, mate):
             if index[k] > i and r > 0.0:
                 first[p] = i
                 second[p] = index[k]
-                shape[0, p] = disp[k, 0] / r
-                shape[1, p] = disp[k, 1] / r
-                shape[2, p] = 0.5 * disp[k, 0]
-                shape[3, p] = 0.5 * disp[k, 1]
-                shape[4, p] = r
+                shape[p, 0] = disp[k, 0] / r
+                shape[p, 1] = disp[k, 1] / r
+                shape[p, 2] = 0.5 * disp[k, 0]
+                shape[p, 3] = 0.5 * disp[k, 1]
+                shape[p, 4] = r
                 entry_pair[k] = p
                 p += 1
     for i in range(n):
@@ -237,8 +239,8 @@ def _pair_midpoint(first, second, shape, ppd, p):
     order."""
     i = _u(first[p])
     j = _u(second[p])
-    d0 = shape[2, p]
-    d1 = shape[3, p]
+    d0 = shape[p, 2]
+    d1 = shape[p, 3]
     return i, j, d0, d1, 0.5 * d0 * d0, d0 * d1, 0.5 * d1 * d1, min(ppd[i], ppd[j])
 
 
@@ -276,9 +278,9 @@ def _gather_block(first, second, shape, ppd, prim, grad, hess, lo, hi, low_mach,
         reduced = low_mach and order >= top_order and order >= 3 and j < n_fluid_u
         states[6, b] = mach_floor if reduced else 1.0
         states[7, b] = viscous_damping if reduced else 0.0
-        states[8, b] = shape[0, p]
-        states[9, b] = shape[1, p]
-        states[10, b] = shape[4, p]
+        states[8, b] = shape[p, 0]
+        states[9, b] = shape[p, 1]
+        states[10, b] = shape[p, 4]
 
 
 @nb.njit(cache=True, parallel=True)
@@ -330,7 +332,7 @@ def pair_fluxes(ppd, pairs, n_fluid, fields, slopes, slip, physics, flux):
                 uS = _taylor(prim_slip, grad_slip, hess_slip, g, 1, -d0, -d1, q0, q1, q2, order)
                 vS = _taylor(prim_slip, grad_slip, hess_slip, g, 2, -d0, -d1, q0, q1, q2, order)
                 flux[p, 0] = _local_lax_friedrichs(states[0, b], states[1, b], states[2, b], rS, uS, vS,
-                                                   shape[0, p], shape[1, p], eos, water, scale, False, 0.0, 0.0)[0]
+                                                   shape[p, 0], shape[p, 1], eos, water, scale, False, 0.0, 0.0)[0]
 
 
 @nb.njit(cache=True, error_model="numpy")
