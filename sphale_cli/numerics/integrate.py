@@ -392,13 +392,17 @@ class Integrator:
         # G . n per neighbour entry of a fixed geometry, the generic kernels filling the lower-index side's entries;
         # made at their first solve (the fast path keeps one row per pair instead, plane_tait.half_pairs)
         self._pair_flux = np.zeros((0, nvar))
-        self._rate_weights = self._half_pairs = self._entry_pair = self._half_pair_flux = None
+        self._rate_weights = self._half_pairs = self._entry_pair = self._half_pair_flux = self._fit_entries = None
         if self.plane_tait:
             self._rate_weights = plane_tait.rate_weights(fixed.start, fixed.index, fixed.disp, fixed.dist, fixed.gradw,
                                                          with_ghost_volumes(state.V, fixed.ghosts))
             first, second, shape, self._entry_pair = plane_tait.half_pairs(fixed.start, fixed.index, fixed.disp,
                                                                            fixed.dist, fixed.mate)
             self._half_pairs = (first, second, shape)
+            fit = plane_tait.fit_entries(fixed.start, fixed.index, fixed.grad_w, fixed.hess_w)
+            # where the fit reaches every neighbour, the geometry's own lists, not a copy of them
+            self._fit_entries = (fit if fit[1].size < fixed.index.size
+                                 else (fixed.start, fixed.index, fixed.grad_w, fixed.hess_w))
             # the last row stays zero: coincident particles' entries read it
             self._half_pair_flux = np.zeros((self._half_pairs[0].size + 1, nvar))
         self._unsolved = (np.zeros((0, nvar)), np.zeros(0, dtype=np.int64))
@@ -456,6 +460,8 @@ class Integrator:
         weights = 0 if self._rate_weights is None else sum(a.nbytes for a in self._rate_weights)
         if self._half_pairs is not None:
             weights += sum(a.nbytes for a in self._half_pairs) + self._entry_pair.nbytes + self._half_pair_flux.nbytes
+            if self._fit_entries[1] is not geo.index:
+                weights += sum(a.nbytes for a in self._fit_entries)
         if geo.wall_rows is not None:
             weights += sum(a.nbytes for a in vars(geo.wall_rows).values())
         if self._smoothing_neighbours is not None:
@@ -701,8 +707,8 @@ class Integrator:
         n_rows = prim.shape[0]
         if self.plane_tait and self.with_hessian:
             grad, hess, formed = plane_tait.derivatives(
-                geo.start, geo.index, geo.grad_w, geo.hess_w,
-                geo.viscous_hess_w if hessian_viscosity else geo.hess_w, prim, hessian_viscosity, n_rows)
+                *self._fit_entries, geo.start, geo.index, geo.viscous_hess_w if hessian_viscosity else geo.hess_w,
+                prim, hessian_viscosity, n_rows)
             if hessian_viscosity:
                 velocity_hessian = formed
         else:

@@ -8,7 +8,8 @@ bit-identical to the generic kernels' (tests/test_plane_tait.py), two to three t
 faster. More savings need the fixed geometry: each pair is listed once with its normal and half
 displacement (half_pairs) and solved once into its own flux row, which both particles read; the Riemann
 solves of a block of pairs run in one vectorised loop after their states are gathered; the
-per-entry weights 2 V_j |grad W_ij| and the zero-order sums are computed once (rate_weights); and the rates
+per-entry weights 2 V_j |grad W_ij| and the zero-order sums are computed once (rate_weights); the derivative pass
+visits only the neighbours within the MLS fit's support (fit_entries), the viscous Hessian's all of them; and the rates
 pass also forms the viscous rows of the Hessian operator, from the velocity Hessian of the derivative pass, and
 the stage's update of VU, so a stage launches three parallel loops fewer (each launch wakes the sleeping OpenMP
 threads: numerics/__init__.py). The loops index unsigned (_u), which spares every access numba's test for a
@@ -53,13 +54,38 @@ def _u(index):
     return np.uint64(index)
 
 
+@nb.njit(cache=True)
+def fit_entries(start, index, grad_w, hess_w):
+    """The neighbour entries whose MLS fit weights are not all zero, as (start, index, gradient weights, Hessian
+    weights) of their own: a fit narrower than the kernel (scheme.mls_support under 2 beta) gives the entries past
+    its support zero weights, which the derivative pass need not visit (Taylor-Green at beta = 2, support 3: 45% of
+    them). Each particle's entries keep their order, so the sums are the same."""
+    n = start.size - 1
+    keep = np.empty(index.size, dtype=np.bool_)
+    fit_start = np.zeros(n + 1, dtype=start.dtype)
+    for i in range(n):
+        count = 0
+        for k in range(start[i], start[i + 1]):
+            nonzero = False
+            for c in range(grad_w.shape[1]):
+                nonzero = nonzero or grad_w[k, c] != 0.0
+            for c in range(hess_w.shape[1]):
+                nonzero = nonzero or hess_w[k, c] != 0.0
+            keep[k] = nonzero
+            count += nonzero
+        fit_start[i + 1] = fit_start[i] + count
+    chosen = np.flatnonzero(keep)
+    return fit_start, index[chosen], grad_w[chosen], hess_w[chosen]
+
+
 @_compiled_with_slp
 @nb.njit(cache=True, parallel=True)
-def derivatives(start, index, grad_w, hess_w, viscous_hess_w, prim, with_viscous, n_rows):
+def derivatives(fit_start, fit_index, grad_w, hess_w, start, index, viscous_hess_w, prim, with_viscous, n_rows):
     """MLS gradients (n_rows x 3 x 2) and Hessians (n_rows x 3 x 3) of prim = (rho, u, v) at the N particles with
-    a neighbour list, as mls.apply_operators (rows past N are left for the ghosts); with_viscous: also the
-    velocity Hessians from viscous_hess_w (N x 2 x 3, as mls.hessians_at), in the same pass over the
-    neighbours."""
+    a neighbour list, as mls.apply_operators (rows past N are left for the ghosts), over the entries fit_entries
+    gives (as four arguments: as one tuple the pass took 1.6 times as long); with_viscous: also the velocity
+    Hessians from viscous_hess_w (N x 2 x 3, as mls.hessians_at), over every entry of start and index (the viscous
+    fit is the kernel's width)."""
     n = start.size - 1
     grad = np.empty((n_rows, 3, 2))
     hess = np.empty((n_rows, 3, 3))
@@ -71,10 +97,9 @@ def derivatives(start, index, grad_w, hess_w, viscous_hess_w, prim, with_viscous
         f2 = prim[i, 2]
         g00 = g01 = g10 = g11 = g20 = g21 = 0.0
         h00 = h01 = h02 = h10 = h11 = h12 = h20 = h21 = h22 = 0.0
-        v10 = v11 = v12 = v20 = v21 = v22 = 0.0
-        for entry in range(start[i], start[i + _u(1)]):
+        for entry in range(fit_start[i], fit_start[i + _u(1)]):
             k = _u(entry)
-            j = _u(index[k])
+            j = _u(fit_index[k])
             d0 = prim[j, 0] - f0
             d1 = prim[j, 1] - f1
             d2 = prim[j, 2] - f2
@@ -98,7 +123,13 @@ def derivatives(start, index, grad_w, hess_w, viscous_hess_w, prim, with_viscous
             h20 += hxx * d2
             h21 += hxy * d2
             h22 += hyy * d2
-            if with_viscous:
+        v10 = v11 = v12 = v20 = v21 = v22 = 0.0
+        if with_viscous:
+            for entry in range(start[i], start[i + _u(1)]):
+                k = _u(entry)
+                j = _u(index[k])
+                d1 = prim[j, 1] - f1
+                d2 = prim[j, 2] - f2
                 wxx = viscous_hess_w[k, 0]
                 wxy = viscous_hess_w[k, 1]
                 wyy = viscous_hess_w[k, 2]
