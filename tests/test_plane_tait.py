@@ -122,3 +122,22 @@ def test_the_pair_kernel_gives_the_generic_fluxes_at_every_mix_of_orders(monkeyp
         generic = np.zeros((geo.index.size, flux.shape[1]))
         rates.pair_fluxes(orders, geo.as_tuple(), fields, slopes, slip, physics, generic)
         assert np.array_equal(fast[integrator._entry_pair[solved_here]], generic[solved_here])
+
+
+def test_the_derivative_pass_leaves_out_exactly_the_entries_the_fit_gives_no_weight():
+    # Taylor-Green: MLS support 3 at beta = 2, a fit narrower than the kernel's four spacings, so the bit-for-bit
+    # test above runs the derivative pass over the shorter lists
+    sim = assemble(load_case("cases/ci/taylor_green_re100_dx50.toml", ["particles.spacing=0.05"]))
+    geo = sim.integrator.fixed_geometry
+    fit_start, fit_index, fit_grad_w, fit_hess_w = sim.integrator._fit_entries
+    weightless = np.all(geo.grad_w == 0.0, axis=1) & np.all(geo.hess_w == 0.0, axis=1)
+    assert 0 < np.count_nonzero(weightless) < weightless.size
+    n = geo.start.size - 1
+    rows = np.repeat(np.arange(n), np.diff(geo.start))
+    assert np.array_equal(np.diff(fit_start), np.bincount(rows[~weightless], minlength=n))
+    assert np.array_equal(fit_index, geo.index[~weightless])  # each particle's entries in their own order
+    assert np.array_equal(fit_grad_w, geo.grad_w[~weightless])
+    assert np.array_equal(fit_hess_w, geo.hess_w[~weightless])
+    # where the fit reaches every neighbour (support 4 at beta = 2) the pass reads the geometry's own lists
+    cavity = assemble(load_case("cases/ci/cavity_re100.toml", ["particles.count=[12, 12]"])).integrator
+    assert cavity._fit_entries[1] is cavity.fixed_geometry.index
