@@ -14,6 +14,9 @@ SCENES = {
     "cavity, the paper's scheme": ("cases/ci/cavity_re100.toml",
                                    ["particles.count=[12, 12]", 'scheme.flux="rusanov"',
                                     'scheme.viscous_operator="paper"', 'scheme.wall_extrapolation="linear"']),
+    # an MLS fit narrower than the kernel, by walls: the derivative pass's shorter lists (fit_entries) reach
+    # ghosts, and the velocity Hessians still take every neighbour
+    "cavity, MLS support 3": ("cases/ci/cavity_re100.toml", ["particles.count=[12, 12]", "scheme.mls_support=3.0"]),
     # a body force, periodic in x
     "poiseuille": ("cases/ci/poiseuille_re10.toml", ["particles.count=[8, 16]"]),
     # periodic both ways, no walls, MOOD on
