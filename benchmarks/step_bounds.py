@@ -120,15 +120,13 @@ def single_precision_weights(case, steps: int, rounds: int) -> tuple[float, floa
     weights = [w for w in (geometry.grad_w, geometry.hess_w, geometry.viscous_hess_w) if w is not None]
     per_particle = sum(w.nbytes for w in weights) / sims[1].n_particles
     integrator = sims[1].integrator
-    shared = integrator._fit_entries[1] is geometry.index
     geometry.grad_w = geometry.grad_w.astype(np.float32)
     geometry.hess_w = geometry.hess_w.astype(np.float32)
     if geometry.viscous_hess_w is not None:
         geometry.viscous_hess_w = geometry.viscous_hess_w.astype(np.float32)
-    # the fast path's derivative pass reads the fit's own lists where the fit is narrower than the kernel
+    # the fast path's derivative pass reads its weights from the fit's lists (fit_entries)
     fit_start, fit_index, fit_grad_w, fit_hess_w = integrator._fit_entries
-    integrator._fit_entries = ((geometry.start, geometry.index, geometry.grad_w, geometry.hess_w) if shared else
-                               (fit_start, fit_index, fit_grad_w.astype(np.float32), fit_hess_w.astype(np.float32)))
+    integrator._fit_entries = (fit_start, fit_index, fit_grad_w.astype(np.float32), fit_hess_w.astype(np.float32))
     states = [sim.initial for sim in sims]
     times = ([], [])
     for round_ in range(rounds + 1):

@@ -399,12 +399,13 @@ class Integrator:
             first, second, shape, self._entry_pair = plane_tait.half_pairs(fixed.start, fixed.index, fixed.disp,
                                                                            fixed.dist, fixed.mate)
             self._half_pairs = (first, second, shape)
+            # the last row stays zero: coincident particles' entries read it
+            self._half_pair_flux = np.zeros((self._half_pairs[0].size + 1, nvar))
+        if self.plane_tait and self.with_hessian:  # what the fast derivative pass reads (_slopes)
             fit = plane_tait.fit_entries(fixed.start, fixed.index, fixed.grad_w, fixed.hess_w)
             # where the fit reaches every neighbour, the geometry's own lists, not a copy of them
             self._fit_entries = (fit if fit[1].size < fixed.index.size
                                  else (fixed.start, fixed.index, fixed.grad_w, fixed.hess_w))
-            # the last row stays zero: coincident particles' entries read it
-            self._half_pair_flux = np.zeros((self._half_pairs[0].size + 1, nvar))
         self._unsolved = (np.zeros((0, nvar)), np.zeros(0, dtype=np.int64))
         # time.viscous_cfl caps the step at a multiple of h^2, calibrated at the paper's kernel (beta = 2), where the
         # Hessian operator's largest eigenvalue is 3.6 / dx^2; a narrower kernel stiffens it faster than h^2 falls
@@ -460,8 +461,8 @@ class Integrator:
         weights = 0 if self._rate_weights is None else sum(a.nbytes for a in self._rate_weights)
         if self._half_pairs is not None:
             weights += sum(a.nbytes for a in self._half_pairs) + self._entry_pair.nbytes + self._half_pair_flux.nbytes
-            if self._fit_entries[1] is not geo.index:
-                weights += sum(a.nbytes for a in self._fit_entries)
+        if self._fit_entries is not None and self._fit_entries[1] is not geo.index:
+            weights += sum(a.nbytes for a in self._fit_entries)
         if geo.wall_rows is not None:
             weights += sum(a.nbytes for a in vars(geo.wall_rows).values())
         if self._smoothing_neighbours is not None:
