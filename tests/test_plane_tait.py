@@ -23,6 +23,8 @@ SCENES = {
     "taylor-green": ("cases/ci/taylor_green_re100_dx50.toml", ["particles.spacing=0.05"]),
     # a Tait gamma other than water's: the general pressure branch of the vectorised Riemann solves
     "taylor-green, gamma = 5": ("cases/ci/taylor_green_re100_dx50.toml", ["particles.spacing=0.05", "eos.gamma=5.0"]),
+    # second order: the generic derivative pass, every row of the pair kernel's Taylor data filled after it
+    "taylor-green, order 2": ("cases/ci/taylor_green_re100_dx50.toml", ["particles.spacing=0.05", "scheme.order=2"]),
     # inviscid: no viscous Hessian in the fused derivative pass
     "taylor-green, inviscid": ("cases/ci/taylor_green_re100_dx50.toml",
                                ["particles.spacing=0.05", "fluid.viscosity=0.0", 'reference = { kind = "none" }']),
@@ -76,8 +78,9 @@ def test_every_pair_is_listed_once_and_read_by_both_of_its_rows():
     from sphale_cli.numerics.plane_tait import half_pairs
     sim = assemble(load_case("cases/ci/cavity_re100.toml", ["particles.count=[12, 12]"]))
     geo = sim.integrator.geometry(sim.initial)
-    first, second, shape, entry_pair = half_pairs(geo.start, geo.index, geo.disp, geo.dist, geo.mate)
+    pair_start, second, shape, entry_pair = half_pairs(geo.start, geo.index, geo.disp, geo.dist, geo.mate)
     n_fluid = geo.start.size - 1
+    first = np.repeat(np.arange(n_fluid), np.diff(pair_start))  # listed particle by particle
     rows = np.repeat(np.arange(n_fluid), np.diff(geo.start))
     assert np.all(first < second)  # from the lower-index particle; ghosts come after the fluid
     assert len(set(zip(first.tolist(), second.tolist()))) == first.size
@@ -86,8 +89,9 @@ def test_every_pair_is_listed_once_and_read_by_both_of_its_rows():
     assert np.array_equal(first[entry_pair], low) and np.array_equal(second[entry_pair], high)
     assert np.count_nonzero(geo.index > rows) == first.size  # no pair missing, none twice
     k = np.flatnonzero(geo.index > rows)
-    assert np.array_equal(shape[:, 4], geo.dist[k])
-    assert np.array_equal(shape[:, 0], geo.disp[k, 0] / geo.dist[k])
+    assert np.array_equal(shape[4], geo.dist[k])
+    assert np.array_equal(shape[0], geo.disp[k, 0] / geo.dist[k])
+    assert np.array_equal(shape[3], 0.5 * geo.disp[k, 1])
 
 
 def test_the_slp_vectorised_kernels_leave_numba_s_setting_as_it_was():
@@ -100,28 +104,46 @@ def test_the_slp_vectorised_kernels_leave_numba_s_setting_as_it_was():
 
 def test_the_pair_kernel_gives_the_generic_fluxes_at_every_mix_of_orders(monkeypatch):
     # the full evaluation has every particle at order 3 but where an MLS fit failed, and the pair kernel keeps a
-    # copy of its loop for that case: both copies must give the generic kernel's G . n, slip images included
+    # copy of its loops for that case: both copies must give the generic kernel's G . n, slip images included,
+    # from the stage's Taylor data, which must be its derivatives, ghost rows included
     from sphale_cli.numerics import plane_tait, rates
     sim = assemble(load_case("cases/ci/cavity_re100.toml", ["particles.count=[12, 12]"]))
     integrator = sim.integrator
-    solve = plane_tait.pair_fluxes
+    solve, rates_pass, slopes_of = plane_tait.pair_fluxes, plane_tait.rates, integrator._slopes
     captured = {}
 
-    def keep(*args):
-        captured.setdefault("args", args)
+    def keep_pairs(*args):
+        captured.setdefault("pairs", args[:3] + (args[3].copy(),) + args[4:])  # the Taylor rows are reused
         return solve(*args)
 
-    monkeypatch.setattr(plane_tait, "pair_fluxes", keep)
+    def keep(name, kernel):
+        def call(*args):
+            out = kernel(*args)
+            captured.setdefault(name, (args, out))
+            return out
+        return call
+
+    monkeypatch.setattr(plane_tait, "pair_fluxes", keep_pairs)
+    monkeypatch.setattr(plane_tait, "rates", keep("rates", rates_pass))
+    monkeypatch.setattr(integrator, "_slopes", keep("slopes", slopes_of))
     integrator.step(sim.initial, 1e-4)
-    ppd, pairs, n_fluid, fields, slopes, slip, physics, flux = captured["args"]
-    assert np.all(ppd == 3) and slip[0].shape[0] > 0
+    ppd, pairs, n_fluid, taylor, slip, physics, flux = captured["pairs"]
+    fields = captured["rates"][0][5]
+    slopes = captured["slopes"][1][0]
+    prim, (grad, hess) = fields[0], slopes
+    assert np.all(ppd == 3) and slip[0].shape[0] > 0 and prim.shape[0] > n_fluid
+    for v in range(3):
+        assert np.array_equal(taylor[:, v], prim[:, v])
+        assert np.array_equal(taylor[:, [4 + v, 8 + v]], grad[:, v, :])
+        assert np.array_equal(taylor[:, [12 + v, 16 + v, 20 + v]], hess[:, v, :])
+    assert not np.any(taylor[:, 3::4])
     geo = integrator.fixed_geometry
     rows = np.repeat(np.arange(n_fluid), np.diff(geo.start))
     solved_here = (geo.index > rows) & (geo.dist > 0.0)
     mixed = np.random.default_rng(7).integers(1, 4, ppd.size).astype(ppd.dtype)
     for orders in (ppd, mixed):
         fast = np.zeros_like(flux)
-        solve(orders, pairs, n_fluid, fields, slopes, slip, physics, fast)
+        solve(orders, pairs, n_fluid, taylor, slip, physics, fast)
         generic = np.zeros((geo.index.size, flux.shape[1]))
         rates.pair_fluxes(orders, geo.as_tuple(), fields, slopes, slip, physics, generic)
         assert np.array_equal(fast[integrator._entry_pair[solved_here]], generic[solved_here])

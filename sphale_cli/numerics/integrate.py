@@ -393,14 +393,18 @@ class Integrator:
         # made at their first solve (the fast path keeps one row per pair instead, plane_tait.half_pairs)
         self._pair_flux = np.zeros((0, nvar))
         self._rate_weights = self._half_pairs = self._entry_pair = self._half_pair_flux = self._fit_entries = None
+        self._taylor = None
         if self.plane_tait:
+            V_all = with_ghost_volumes(state.V, fixed.ghosts)
             self._rate_weights = plane_tait.rate_weights(fixed.start, fixed.index, fixed.disp, fixed.dist, fixed.gradw,
-                                                         with_ghost_volumes(state.V, fixed.ghosts))
-            first, second, shape, self._entry_pair = plane_tait.half_pairs(fixed.start, fixed.index, fixed.disp,
-                                                                           fixed.dist, fixed.mate)
-            self._half_pairs = (first, second, shape)
+                                                         V_all)
+            pair_start, second, shape, self._entry_pair = plane_tait.half_pairs(fixed.start, fixed.index, fixed.disp,
+                                                                                fixed.dist, fixed.mate)
+            self._half_pairs = (pair_start, second, shape, plane_tait.pair_chunks(pair_start, plane_tait.PAIR_BLOCK))
             # the last row stays zero: coincident particles' entries read it
-            self._half_pair_flux = np.zeros((self._half_pairs[0].size + 1, nvar))
+            self._half_pair_flux = np.zeros((second.size + 1, nvar))
+            # every stage fills its rows (_slopes); the fourth column of each group stays zero
+            self._taylor = np.zeros((V_all.size, plane_tait.TAYLOR_COLUMNS))
         if self.plane_tait and self.with_hessian:  # what the fast derivative pass reads (_slopes)
             fit = plane_tait.fit_entries(fixed.start, fixed.index, fixed.grad_w, fixed.hess_w)
             # where the fit reaches every neighbour, the geometry's own lists, not a copy of them
@@ -460,7 +464,8 @@ class Integrator:
                   if getattr(geo, f) is not None]
         weights = 0 if self._rate_weights is None else sum(a.nbytes for a in self._rate_weights)
         if self._half_pairs is not None:
-            weights += sum(a.nbytes for a in self._half_pairs) + self._entry_pair.nbytes + self._half_pair_flux.nbytes
+            weights += (sum(a.nbytes for a in self._half_pairs) + self._entry_pair.nbytes + self._half_pair_flux.nbytes
+                        + self._taylor.nbytes)
         if self._fit_entries is not None and self._fit_entries[1] is not geo.index:
             weights += sum(a.nbytes for a in self._fit_entries)
         if geo.wall_rows is not None:
@@ -585,7 +590,7 @@ class Integrator:
             with timer(phase):
                 pairs = self._unsolved
                 if active is everyone and self.plane_tait:
-                    plane_tait.pair_fluxes(ppd, self._half_pairs, n, fields, slopes, slip, self.physics_tuple,
+                    plane_tait.pair_fluxes(ppd, self._half_pairs, n, self._taylor, slip, self.physics_tuple,
                                            self._half_pair_flux)
                     viscous = ((velocity_hessian, self.physics.viscosity, self._dVU_viscous) if viscous_in_rates
                                else self._no_viscous_rows)
@@ -706,10 +711,11 @@ class Integrator:
         hessian_viscosity = self.viscous and self.physics.viscous_operator == HESSIAN
         velocity_hessian = None
         n_rows = prim.shape[0]
-        if self.plane_tait and self.with_hessian:
+        fast_derivatives = self.plane_tait and self.with_hessian
+        if fast_derivatives:
             grad, hess, formed = plane_tait.derivatives(
                 *self._fit_entries, geo.start, geo.index, geo.viscous_hess_w if hessian_viscosity else geo.hess_w,
-                prim, hessian_viscosity, n_rows)
+                prim, hessian_viscosity, n_rows, self._taylor)
             if hessian_viscosity:
                 velocity_hessian = formed
         else:
@@ -728,6 +734,9 @@ class Integrator:
             fill_ghost_slopes(ghosts, grad, hess, n)
             if bend is not None:
                 bent_slopes(ghosts, grad, hess, n, carried)
+        if self.plane_tait and (ghosts is not None or not fast_derivatives):
+            # the rows of the pair kernel's Taylor data that the derivative pass has not filled
+            plane_tait.taylor_rows(prim, grad, hess, n if fast_derivatives else 0, self._taylor)
         return (grad, hess), slip, viscous_grad, velocity_hessian
 
     def _extended_conservative(self, state: ParticleState, ghosts, bend: np.ndarray | None) -> np.ndarray:

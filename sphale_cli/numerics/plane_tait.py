@@ -6,8 +6,9 @@ memory. Here D = 2 and the primitives are (rho, u, v), so every state, slope and
 scalar it keeps in registers: the same arithmetic in the same order, so the results are
 bit-identical to the generic kernels' (tests/test_plane_tait.py), two to three times
 faster. More savings need the fixed geometry: each pair is listed once with its normal and half
-displacement (half_pairs) and solved once into its own flux row, which both particles read; the Riemann
-solves of a block of pairs run in one vectorised loop after their states are gathered; the
+displacement (half_pairs) and solved once into its own flux row, which both particles read; the pairs of a
+chunk of particles have their states expanded from each particle's row of Taylor data (TAYLOR_COLUMNS, which the
+derivative pass also writes), then their Riemann solves run in one vectorised loop (pair_fluxes); the
 per-entry weights 2 V_j |grad W_ij| and the zero-order sums are computed once (rate_weights); the derivative pass
 visits only the neighbours within the MLS fit's support (fit_entries), the viscous Hessian's all of them; and the rates
 pass also forms the viscous rows of the Hessian operator, from the velocity Hessian of the derivative pass, and
@@ -80,12 +81,14 @@ def fit_entries(start, index, grad_w, hess_w):
 
 @_compiled_with_slp
 @nb.njit(cache=True, parallel=True)
-def derivatives(fit_start, fit_index, grad_w, hess_w, start, index, viscous_hess_w, prim, with_viscous, n_rows):
+def derivatives(fit_start, fit_index, grad_w, hess_w, start, index, viscous_hess_w, prim, with_viscous, n_rows,
+                taylor):
     """MLS gradients (n_rows x 3 x 2) and Hessians (n_rows x 3 x 3) of prim = (rho, u, v) at the N particles with
     a neighbour list, as mls.apply_operators (rows past N are left for the ghosts), over the entries fit_entries
     gives (as four arguments: as one tuple the pass took 1.6 times as long); with_viscous: also the velocity
     Hessians from viscous_hess_w (N x 2 x 3, as mls.hessians_at), over every entry of start and index (the viscous
-    fit is the kernel's width)."""
+    fit is the kernel's width). Also the fluid rows of taylor, the pair kernel's Taylor data (TAYLOR_COLUMNS), in the
+    same pass."""
     n = start.size - 1
     grad = np.empty((n_rows, 3, 2))
     hess = np.empty((n_rows, 3, 3))
@@ -154,6 +157,24 @@ def derivatives(fit_start, fit_index, grad_w, hess_w, start, index, viscous_hess
         hess[i, 2, 0] = h20
         hess[i, 2, 1] = h21
         hess[i, 2, 2] = h22
+        taylor[i, _u(0)] = f0
+        taylor[i, _u(1)] = f1
+        taylor[i, _u(2)] = f2
+        taylor[i, _u(4)] = g00
+        taylor[i, _u(5)] = g10
+        taylor[i, _u(6)] = g20
+        taylor[i, _u(8)] = g01
+        taylor[i, _u(9)] = g11
+        taylor[i, _u(10)] = g21
+        taylor[i, _u(12)] = h00
+        taylor[i, _u(13)] = h10
+        taylor[i, _u(14)] = h20
+        taylor[i, _u(16)] = h01
+        taylor[i, _u(17)] = h11
+        taylor[i, _u(18)] = h21
+        taylor[i, _u(20)] = h02
+        taylor[i, _u(21)] = h12
+        taylor[i, _u(22)] = h22
         if with_viscous:
             velocity_hessian[i, 0, 0] = v10
             velocity_hessian[i, 0, 1] = v11
@@ -224,175 +245,274 @@ def _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, n0, n1, eos, water, scale, low
 @nb.njit(cache=True)
 def half_pairs(start, index, disp, dist, mate):
     """Each pair of the fixed geometry once, solved from its lower-index particle (a ghost neighbour always has
-    the higher index): its two particles, its shape (n_x, n_y, d_x / 2, d_y / 2, r) in a row of its own (read
-    together: 5 x n_pairs, five streams, took the pair kernel 1.2 times as long on Taylor-Green dx = 1/100), and
-    per neighbour entry the pair whose flux that row reads; coincident particles read pair n_pairs, a row of
-    zeros."""
+    the higher index), listed particle by particle: where each particle's pairs start (n + 1), each pair's second
+    particle, its shape (n_x, n_y, d_x / 2, d_y / 2, r) in five rows of n_pairs, which the pair kernel reads as
+    vectors, and per neighbour entry the pair whose flux that row reads; coincident particles read pair n_pairs,
+    a row of zeros."""
     n = start.size - 1
-    n_pairs = 0
+    pair_start = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
+        count = 0
         for k in range(start[i], start[i + 1]):
             if index[k] > i and dist[k] > 0.0:
-                n_pairs += 1
+                count += 1
+        pair_start[i + 1] = pair_start[i] + count
+    n_pairs = pair_start[n]
     # 32-bit like the neighbour index: 1.8 kB a particle at 46 neighbours, with the flux rows
-    first = np.empty(n_pairs, dtype=np.int32)
     second = np.empty(n_pairs, dtype=np.int32)
-    shape = np.empty((n_pairs, 5))
+    shape = np.empty((5, n_pairs))
     entry_pair = np.full(index.size, n_pairs, dtype=np.int32)
     p = 0
     for i in range(n):
         for k in range(start[i], start[i + 1]):
             r = dist[k]
             if index[k] > i and r > 0.0:
-                first[p] = i
                 second[p] = index[k]
-                shape[p, 0] = disp[k, 0] / r
-                shape[p, 1] = disp[k, 1] / r
-                shape[p, 2] = 0.5 * disp[k, 0]
-                shape[p, 3] = 0.5 * disp[k, 1]
-                shape[p, 4] = r
+                shape[0, p] = disp[k, 0] / r
+                shape[1, p] = disp[k, 1] / r
+                shape[2, p] = 0.5 * disp[k, 0]
+                shape[3, p] = 0.5 * disp[k, 1]
+                shape[4, p] = r
                 entry_pair[k] = p
                 p += 1
     for i in range(n):
         for k in range(start[i], start[i + 1]):
             if index[k] < i and dist[k] > 0.0:
                 entry_pair[k] = entry_pair[mate[k]]
-    return first, second, shape, entry_pair
+    return pair_start, second, shape, entry_pair
 
 
-PAIR_BLOCK = 256  # pairs gathered, then solved, together: the block's buffers stay in the L1 cache
-_STATE_ROWS = 11  # what _solve_block reads of a pair: its two midpoint states, theta's floor, damping, n, r
+PAIR_BLOCK = 256  # pairs gathered, then solved, together: the chunk's buffers stay in the L1 cache
+_STATE_ROWS = 8  # what _solve_block reads of a pair besides its shape: its two midpoint states, theta's floor, damping
+
+
+@nb.njit(cache=True)
+def pair_chunks(pair_start, limit):
+    """The pair kernel's chunks of particles, as the first particle of each and an end: consecutive particles
+    whose pairs number at most limit together (or a single particle with more)."""
+    n = pair_start.size - 1
+    bounds = [0]
+    lo = 0
+    for i in range(n):
+        if i > lo and pair_start[i + 1] - pair_start[lo] > limit:
+            bounds.append(i)
+            lo = i
+    bounds.append(n)
+    return np.array(bounds, dtype=np.int64)
+
+
+# The Taylor data a pair's states are expanded from, a row per particle: the value, the two first derivatives
+# and the three second ones (xx, xy, yy) of rho, u and v, each term a group of four columns, the variables side by
+# side and the fourth left zero, so that each term of the second particle's three expansions is one vector
+# operation (_expand_row)
+TAYLOR_COLUMNS = 24
 
 
 @nb.njit(cache=True, inline="always")
-def _pair_midpoint(first, second, shape, ppd, p):
-    """Pair p's particles (unsigned: _u), its half displacement and quadratic terms (_taylor's d and q) and its
-    order."""
-    i = _u(first[p])
-    j = _u(second[p])
-    d0 = shape[p, 2]
-    d1 = shape[p, 3]
-    return i, j, d0, d1, 0.5 * d0 * d0, d0 * d1, 0.5 * d1 * d1, min(ppd[i], ppd[j])
+def _taylor_row(prim, grad, hess, i, with_hessian, taylor):
+    for v in range(3):
+        taylor[i, v] = prim[i, v]
+        taylor[i, 4 + v] = grad[i, v, 0]
+        taylor[i, 8 + v] = grad[i, v, 1]
+        if with_hessian:
+            taylor[i, 12 + v] = hess[i, v, 0]
+            taylor[i, 16 + v] = hess[i, v, 1]
+            taylor[i, 20 + v] = hess[i, v, 2]
+
+
+@nb.njit(cache=True)
+def taylor_rows(prim, grad, hess, lo, taylor):
+    """Rows lo on of the Taylor data (TAYLOR_COLUMNS) from prim, grad and hess; serial: the ghost rows, and the
+    whole of an order-2 scene's, whose derivatives the fast derivative pass does not form (no Hessian then)."""
+    with_hessian = hess.shape[2] > 0
+    for i in range(lo, prim.shape[0]):
+        _taylor_row(prim, grad, hess, i, with_hessian, taylor)
 
 
 @nb.njit(cache=True, inline="always")
-def _gather_block(first, second, shape, ppd, prim, grad, hess, lo, hi, low_mach, top_order, mach_floor,
+def _expand_row(taylor, i, d0, d1, q0, q1, q2, order):
+    """_expand of rho, u and v together from particle i's row of the Taylor data: the same operations in the same
+    order on the three, which the SLP vectoriser packs into vector instructions."""
+    a0 = taylor[i, _u(0)]
+    a1 = taylor[i, _u(1)]
+    a2 = taylor[i, _u(2)]
+    if order >= 2:
+        a0 += taylor[i, _u(4)] * d0
+        a1 += taylor[i, _u(5)] * d0
+        a2 += taylor[i, _u(6)] * d0
+        a0 += taylor[i, _u(8)] * d1
+        a1 += taylor[i, _u(9)] * d1
+        a2 += taylor[i, _u(10)] * d1
+    if order >= 3:
+        a0 += taylor[i, _u(12)] * q0
+        a1 += taylor[i, _u(13)] * q0
+        a2 += taylor[i, _u(14)] * q0
+        a0 += taylor[i, _u(16)] * q1
+        a1 += taylor[i, _u(17)] * q1
+        a2 += taylor[i, _u(18)] * q1
+        a0 += taylor[i, _u(20)] * q2
+        a1 += taylor[i, _u(21)] * q2
+        a2 += taylor[i, _u(22)] * q2
+    return a0, a1, a2
+
+
+@nb.njit(cache=True, inline="always")
+def _gather_chunk(pair_start, second, shape, ppd, taylor, first, end, low_mach, top_order, mach_floor,
                   viscous_damping, n_fluid_u, third, states):
-    """The midpoint states of pairs lo..hi into states (_STATE_ROWS x PAIR_BLOCK), for _solve_block. third: every
-    particle is at order 3, a constant here (pair_fluxes calls this twice, with True and False), so its loop has
-    no branch on the order: 0.89 of the pair kernel's time."""
-    # the pairs of a particle follow each other (half_pairs lists them from their first particle), so its
-    # Taylor data is read once into registers, and only the second particle's is gathered per pair
-    current = _u(prim.shape[0])  # no particle
-    r0 = r1 = r2 = 0.0
-    gr0 = gr1 = gu0 = gu1 = gv0 = gv1 = 0.0
-    hr0 = hr1 = hr2 = hu0 = hu1 = hu2 = hv0 = hv1 = hv2 = 0.0
-    for pair in range(lo, hi):
-        p = _u(pair)
-        i, j, d0, d1, q0, q1, q2, order = _pair_midpoint(first, second, shape, ppd, p)
-        if third:
-            order = 3
-        if i != current:
-            current = i
-            r0, gr0, gr1, hr0, hr1, hr2 = _coefficients(prim, grad, hess, i, 0)
-            r1, gu0, gu1, hu0, hu1, hu2 = _coefficients(prim, grad, hess, i, 1)
-            r2, gv0, gv1, hv0, hv1, hv2 = _coefficients(prim, grad, hess, i, 2)
-        b = _u(pair - lo)
-        states[0, b] = _expand(r0, gr0, gr1, hr0, hr1, hr2, d0, d1, q0, q1, q2, order)
-        states[1, b] = _expand(r1, gu0, gu1, hu0, hu1, hu2, d0, d1, q0, q1, q2, order)
-        states[2, b] = _expand(r2, gv0, gv1, hv0, hv1, hv2, d0, d1, q0, q1, q2, order)
-        states[3, b] = _taylor(prim, grad, hess, j, 0, -d0, -d1, q0, q1, q2, order)
-        states[4, b] = _taylor(prim, grad, hess, j, 1, -d0, -d1, q0, q1, q2, order)
-        states[5, b] = _taylor(prim, grad, hess, j, 2, -d0, -d1, q0, q1, q2, order)
-        # the low-Mach dissipation on pairs both of whose particles keep the top order; elsewhere theta = 1 and
-        # no damping, which is the full Rusanov speed (min(S, max|u.n| + max c) = S)
-        reduced = low_mach and order >= top_order and order >= 3 and j < n_fluid_u
-        states[6, b] = mach_floor if reduced else 1.0
-        states[7, b] = viscous_damping if reduced else 0.0
-        states[8, b] = shape[p, 0]
-        states[9, b] = shape[p, 1]
-        states[10, b] = shape[p, 4]
+    """The midpoint states of the pairs of particles first..end into states (_STATE_ROWS x the chunk's pairs),
+    for _solve_block. third: every particle is at order 3, a constant here (pair_fluxes calls this twice, with
+    True and False), so its loops have no branch on the order. The first particle's side is expanded in a loop of
+    its own over the particle's pairs, its Taylor data held in registers, which the compiler vectorises across
+    the pairs; the second particle's data is gathered pair by pair."""
+    lo = pair_start[first]
+    half_x = shape[2]
+    half_y = shape[3]
+    for particle in range(first, end):
+        i = _u(particle)
+        r0, r1, r2 = taylor[i, _u(0)], taylor[i, _u(1)], taylor[i, _u(2)]
+        gr0, gu0, gv0 = taylor[i, _u(4)], taylor[i, _u(5)], taylor[i, _u(6)]
+        gr1, gu1, gv1 = taylor[i, _u(8)], taylor[i, _u(9)], taylor[i, _u(10)]
+        hr0, hu0, hv0 = taylor[i, _u(12)], taylor[i, _u(13)], taylor[i, _u(14)]
+        hr1, hu1, hv1 = taylor[i, _u(16)], taylor[i, _u(17)], taylor[i, _u(18)]
+        hr2, hu2, hv2 = taylor[i, _u(20)], taylor[i, _u(21)], taylor[i, _u(22)]
+        for pair in range(pair_start[i], pair_start[i + _u(1)]):
+            p = _u(pair)
+            b = _u(pair - lo)
+            d0 = half_x[p]
+            d1 = half_y[p]
+            q0 = 0.5 * d0 * d0
+            q1 = d0 * d1
+            q2 = 0.5 * d1 * d1
+            order = 3 if third else min(ppd[i], ppd[_u(second[p])])
+            states[0, b] = _expand(r0, gr0, gr1, hr0, hr1, hr2, d0, d1, q0, q1, q2, order)
+            states[1, b] = _expand(r1, gu0, gu1, hu0, hu1, hu2, d0, d1, q0, q1, q2, order)
+            states[2, b] = _expand(r2, gv0, gv1, hv0, hv1, hv2, d0, d1, q0, q1, q2, order)
+    for particle in range(first, end):
+        i = _u(particle)
+        for pair in range(pair_start[i], pair_start[i + _u(1)]):
+            p = _u(pair)
+            b = _u(pair - lo)
+            j = _u(second[p])
+            d0 = half_x[p]
+            d1 = half_y[p]
+            q0 = 0.5 * d0 * d0
+            q1 = d0 * d1
+            q2 = 0.5 * d1 * d1
+            order = 3 if third else min(ppd[i], ppd[j])
+            rho, u, v = _expand_row(taylor, j, -d0, -d1, q0, q1, q2, order)
+            states[3, b] = rho
+            states[4, b] = u
+            states[5, b] = v
+            # the low-Mach dissipation on pairs both of whose particles keep the top order; elsewhere theta = 1
+            # and no damping, which is the full Rusanov speed (min(S, max|u.n| + max c) = S)
+            reduced = low_mach and order >= top_order and order >= 3 and j < n_fluid_u
+            states[6, b] = mach_floor if reduced else 1.0
+            states[7, b] = viscous_damping if reduced else 0.0
 
 
+@_compiled_with_slp
 @nb.njit(cache=True, parallel=True)
-def pair_fluxes(ppd, pairs, n_fluid, fields, slopes, slip, physics, flux):
+def pair_fluxes(ppd, pairs, n_fluid, taylor, slip, physics, flux):
     """rates.pair_fluxes over the half_pairs list: G . n of each pair into flux[pair] (n_pairs + 1 x 3; the last
-    row stays zero); particles from n_fluid on are ghosts. Each block of pairs gathers its midpoint states
-    first (scalar: the loads are indirect), then solves them all in one loop the compiler vectorises
-    (_solve_block)."""
-    first, second, shape = pairs
-    prim = fields[0]
-    grad, hess = slopes
+    row stays zero), the states expanded from taylor (TAYLOR_COLUMNS, every row filled); particles from n_fluid on
+    are ghosts. pairs: half_pairs' first three, then pair_chunks'. Each chunk of particles gathers its pairs'
+    midpoint states first (_gather_chunk), then solves them all in one loop the compiler vectorises
+    (_solve_block). Against blocks of 256 pairs in list order, which expanded from prim, grad and hess and
+    copied each pair's normal and distance into the block's buffer, this takes 0.82 to 0.88 of the time
+    (Taylor-Green dx = 1/100, two threads, in-process); the chunks alone, or the Taylor rows alone, gained
+    nothing."""
+    pair_start, second, shape, chunks = pairs
     prim_slip, grad_slip, hess_slip = slip
     eos = physics[1]
     low_mach = physics[4] == RUSANOV_LOW_MACH
     mach_floor, top_order, viscous_damping = physics[5], physics[6], physics[7]
-    n_pairs = first.size
     n_fluid_u = _u(n_fluid)
-    # a serial loop, not np.min (numerics/__init__.py)
+    # serial loops, not np.min or np.max (numerics/__init__.py)
     all_third = True
     for i in range(ppd.size):
         if ppd[i] != 3:
             all_third = False
             break
+    capacity = 1
+    for c in range(chunks.size - 1):
+        capacity = max(capacity, pair_start[chunks[c + 1]] - pair_start[chunks[c]])
     with_slip = prim_slip.shape[0] > 0
     water = eos[2] == 7.0
     scale = eos[0] * eos[1] * eos[1] / eos[2]
-    for block in nb.prange((n_pairs + PAIR_BLOCK - 1) // PAIR_BLOCK):
-        lo = block * PAIR_BLOCK
-        hi = min(n_pairs, lo + PAIR_BLOCK)
-        states = np.empty((_STATE_ROWS, PAIR_BLOCK))
-        solved = np.empty((3, PAIR_BLOCK))
+    for chunk in nb.prange(chunks.size - 1):
+        first = chunks[chunk]
+        end = chunks[chunk + 1]
+        lo = pair_start[first]
+        hi = pair_start[end]
+        states = np.empty((_STATE_ROWS, capacity))
+        solved = np.empty((3, capacity))
         if all_third:
-            _gather_block(first, second, shape, ppd, prim, grad, hess, lo, hi, low_mach, top_order, mach_floor,
+            _gather_chunk(pair_start, second, shape, ppd, taylor, first, end, low_mach, top_order, mach_floor,
                           viscous_damping, n_fluid_u, True, states)
         else:
-            _gather_block(first, second, shape, ppd, prim, grad, hess, lo, hi, low_mach, top_order, mach_floor,
+            _gather_chunk(pair_start, second, shape, ppd, taylor, first, end, low_mach, top_order, mach_floor,
                           viscous_damping, n_fluid_u, False, states)
-        _solve_block(states, hi - lo, eos, water, scale, low_mach, solved)
+        _solve_block(states, hi - lo, shape[0, lo:hi], shape[1, lo:hi], shape[4, lo:hi], eos, water, scale,
+                     low_mach, solved)
         for pair in range(lo, hi):
             p = _u(pair)
             b = _u(pair - lo)
             flux[p, 0] = solved[0, b]
             flux[p, 1] = solved[1, b]
             flux[p, 2] = solved[2, b]
-            if with_slip and second[p] >= n_fluid:
-                _, j, d0, d1, q0, q1, q2, order = _pair_midpoint(first, second, shape, ppd, p)
-                g = j - n_fluid_u
-                rS = _taylor(prim_slip, grad_slip, hess_slip, g, 0, -d0, -d1, q0, q1, q2, order)
-                uS = _taylor(prim_slip, grad_slip, hess_slip, g, 1, -d0, -d1, q0, q1, q2, order)
-                vS = _taylor(prim_slip, grad_slip, hess_slip, g, 2, -d0, -d1, q0, q1, q2, order)
-                flux[p, 0] = _local_lax_friedrichs(states[0, b], states[1, b], states[2, b], rS, uS, vS,
-                                                   shape[p, 0], shape[p, 1], eos, water, scale, False, 0.0, 0.0)[0]
+        if with_slip:
+            for particle in range(first, end):
+                i = _u(particle)
+                for pair in range(pair_start[i], pair_start[i + _u(1)]):
+                    p = _u(pair)
+                    j = _u(second[p])
+                    if j < n_fluid_u:
+                        continue
+                    b = _u(pair - lo)
+                    d0 = shape[2, p]
+                    d1 = shape[3, p]
+                    q0 = 0.5 * d0 * d0
+                    q1 = d0 * d1
+                    q2 = 0.5 * d1 * d1
+                    order = 3 if all_third else min(ppd[i], ppd[j])
+                    g = j - n_fluid_u
+                    rS = _taylor(prim_slip, grad_slip, hess_slip, g, 0, -d0, -d1, q0, q1, q2, order)
+                    uS = _taylor(prim_slip, grad_slip, hess_slip, g, 1, -d0, -d1, q0, q1, q2, order)
+                    vS = _taylor(prim_slip, grad_slip, hess_slip, g, 2, -d0, -d1, q0, q1, q2, order)
+                    flux[p, 0] = _local_lax_friedrichs(states[0, b], states[1, b], states[2, b], rS, uS, vS,
+                                                       shape[0, p], shape[1, p], eos, water, scale, False, 0.0,
+                                                       0.0)[0]
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _solve_block(states, count, eos, water, scale, low_mach, solved):
-    """The Riemann solves of a block of gathered midpoint states, in a loop the compiler vectorises (four pairs to
-    an AVX2 instruction). That needs a loop without branches: water and low_mach are the same for every pair, so
-    each of their four combinations gets its own copy of the loop, with the flags as constants; the EOS
-    parameters are copied into a tuple (read from their array they might alias the stores); and the numpy error
-    model drops the zero-division checks (a state's NaN still reaches the detectors)."""
+def _solve_block(states, count, normal_x, normal_y, distance, eos, water, scale, low_mach, solved):
+    """The Riemann solves of a chunk's gathered midpoint states, the pairs' normals and distances read from their
+    shape rows, in a loop the compiler vectorises (four pairs to an AVX2 instruction). That needs a loop without
+    branches: water and low_mach are the same for every pair, so each of their four combinations gets its own
+    copy of the loop, with the flags as constants; the EOS parameters are copied into a tuple (read from their
+    array they might alias the stores); and the numpy error model drops the zero-division checks (a state's NaN
+    still reaches the detectors). The results go to their own buffer: stored straight into the flux rows (three
+    to a pair) the loop does not vectorise, and takes twice as long."""
     params = (eos[0], eos[1], eos[2], eos[3])
     if water:
         if low_mach:
-            _solve_loop(states, count, params, True, scale, True, solved)
+            _solve_loop(states, count, normal_x, normal_y, distance, params, True, scale, True, solved)
         else:
-            _solve_loop(states, count, params, True, scale, False, solved)
+            _solve_loop(states, count, normal_x, normal_y, distance, params, True, scale, False, solved)
     elif low_mach:
-        _solve_loop(states, count, params, False, scale, True, solved)
+        _solve_loop(states, count, normal_x, normal_y, distance, params, False, scale, True, solved)
     else:
-        _solve_loop(states, count, params, False, scale, False, solved)
+        _solve_loop(states, count, normal_x, normal_y, distance, params, False, scale, False, solved)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _solve_loop(states, count, params, water, scale, low_mach, solved):
+def _solve_loop(states, count, normal_x, normal_y, distance, params, water, scale, low_mach, solved):
     for b in range(count):
         rL, uL, vL = states[0, b], states[1, b], states[2, b]
         rR, uR, vR = states[3, b], states[4, b], states[5, b]
         damping = states[7, b]
-        extra = damping / (0.5 * (rL + rR) * states[10, b]) if damping > 0.0 else 0.0
-        mass, mx, my = _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, states[8, b], states[9, b], params, water,
+        extra = damping / (0.5 * (rL + rR) * distance[b]) if damping > 0.0 else 0.0
+        mass, mx, my = _local_lax_friedrichs(rL, uL, vL, rR, uR, vR, normal_x[b], normal_y[b], params, water,
                                              scale, low_mach, states[6, b], extra)
         solved[0, b] = mass
         solved[1, b] = mx
