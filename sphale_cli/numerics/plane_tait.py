@@ -330,30 +330,22 @@ def taylor_rows(prim, grad, hess, lo, taylor):
 
 
 @nb.njit(cache=True, inline="always")
+def _row_coefficients(taylor, i, v):
+    """Primitive v of particle i with its gradient and Hessian, as _expand takes them, from its Taylor row."""
+    return (taylor[i, _u(v)], taylor[i, _u(4 + v)], taylor[i, _u(8 + v)], taylor[i, _u(12 + v)],
+            taylor[i, _u(16 + v)], taylor[i, _u(20 + v)])
+
+
+@nb.njit(cache=True, inline="always")
 def _expand_row(taylor, i, d0, d1, q0, q1, q2, order):
-    """_expand of rho, u and v together from particle i's row of the Taylor data: the same operations in the same
-    order on the three, which the SLP vectoriser packs into vector instructions."""
-    a0 = taylor[i, _u(0)]
-    a1 = taylor[i, _u(1)]
-    a2 = taylor[i, _u(2)]
-    if order >= 2:
-        a0 += taylor[i, _u(4)] * d0
-        a1 += taylor[i, _u(5)] * d0
-        a2 += taylor[i, _u(6)] * d0
-        a0 += taylor[i, _u(8)] * d1
-        a1 += taylor[i, _u(9)] * d1
-        a2 += taylor[i, _u(10)] * d1
-    if order >= 3:
-        a0 += taylor[i, _u(12)] * q0
-        a1 += taylor[i, _u(13)] * q0
-        a2 += taylor[i, _u(14)] * q0
-        a0 += taylor[i, _u(16)] * q1
-        a1 += taylor[i, _u(17)] * q1
-        a2 += taylor[i, _u(18)] * q1
-        a0 += taylor[i, _u(20)] * q2
-        a1 += taylor[i, _u(21)] * q2
-        a2 += taylor[i, _u(22)] * q2
-    return a0, a1, a2
+    """rho, u and v of particle i expanded to the displacement d, from its row of the Taylor data: the row is one
+    base address with the 18 coefficients at fixed offsets, where prim, grad and hess took three."""
+    r, r0, r1, r00, r01, r11 = _row_coefficients(taylor, i, 0)
+    u, u0, u1, u00, u01, u11 = _row_coefficients(taylor, i, 1)
+    v, v0, v1, v00, v01, v11 = _row_coefficients(taylor, i, 2)
+    return (_expand(r, r0, r1, r00, r01, r11, d0, d1, q0, q1, q2, order),
+            _expand(u, u0, u1, u00, u01, u11, d0, d1, q0, q1, q2, order),
+            _expand(v, v0, v1, v00, v01, v11, d0, d1, q0, q1, q2, order))
 
 
 @nb.njit(cache=True, inline="always")
@@ -369,12 +361,9 @@ def _gather_chunk(pair_start, second, shape, ppd, taylor, first, end, low_mach, 
     half_y = shape[3]
     for particle in range(first, end):
         i = _u(particle)
-        r0, r1, r2 = taylor[i, _u(0)], taylor[i, _u(1)], taylor[i, _u(2)]
-        gr0, gu0, gv0 = taylor[i, _u(4)], taylor[i, _u(5)], taylor[i, _u(6)]
-        gr1, gu1, gv1 = taylor[i, _u(8)], taylor[i, _u(9)], taylor[i, _u(10)]
-        hr0, hu0, hv0 = taylor[i, _u(12)], taylor[i, _u(13)], taylor[i, _u(14)]
-        hr1, hu1, hv1 = taylor[i, _u(16)], taylor[i, _u(17)], taylor[i, _u(18)]
-        hr2, hu2, hv2 = taylor[i, _u(20)], taylor[i, _u(21)], taylor[i, _u(22)]
+        r0, gr0, gr1, hr0, hr1, hr2 = _row_coefficients(taylor, i, 0)
+        r1, gu0, gu1, hu0, hu1, hu2 = _row_coefficients(taylor, i, 1)
+        r2, gv0, gv1, hv0, hv1, hv2 = _row_coefficients(taylor, i, 2)
         for pair in range(pair_start[i], pair_start[i + _u(1)]):
             p = _u(pair)
             b = _u(pair - lo)
