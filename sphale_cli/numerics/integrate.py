@@ -457,7 +457,7 @@ class Integrator:
 
     def geometry_bytes(self, state: ParticleState) -> int:
         """Bytes held by neighbour lists, kernel values, MLS operators, the pair-flux buffer, the fast path's
-        rate weights and the residual smoothing's lists (built now if Lagrangian)."""
+        rate weights, pair list and Taylor rows, and the residual smoothing's lists (built now if Lagrangian)."""
         geo = self.geometry(state)
         arrays = [getattr(geo, f) for f in ("start", "index", "disp", "dist", "kern", "gradw", "self_kern", "grad_w",
                                             "hess_w", "mls_ok", "h", "viscous_hess_w", "mate")
