@@ -94,6 +94,18 @@ def test_every_pair_is_listed_once_and_read_by_both_of_its_rows():
     assert np.array_equal(shape[3], 0.5 * geo.disp[k, 1])
 
 
+def test_the_pair_chunks_partition_the_particles_within_their_limit():
+    from sphale_cli.numerics.plane_tait import pair_chunks
+    pair_start = np.concatenate([[0], np.cumsum([3, 0, 5, 9, 1, 1, 0, 4, 2])])
+    for limit in (1, 4, 6, 100):
+        bounds = pair_chunks(pair_start, limit)
+        assert bounds[0] == 0 and bounds[-1] == pair_start.size - 1 and np.all(np.diff(bounds) > 0)
+        pairs = pair_start[bounds[1:]] - pair_start[bounds[:-1]]
+        # over the limit only where one particle has more pairs than it
+        assert np.all((pairs <= limit) | (np.diff(bounds) == 1))
+    assert np.array_equal(pair_chunks(pair_start, 6), [0, 2, 3, 4, 8, 9])  # 3, 5, 9 alone, 6, 2 pairs
+
+
 def test_the_slp_vectorised_kernels_leave_numba_s_setting_as_it_was():
     from numba.core import config
     sim = assemble(load_case("cases/ci/taylor_green_re100_dx50.toml", ["particles.spacing=0.05"]))

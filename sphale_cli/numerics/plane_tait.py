@@ -282,7 +282,10 @@ def half_pairs(start, index, disp, dist, mate):
     return pair_start, second, shape, entry_pair
 
 
-PAIR_BLOCK = 256  # pairs gathered, then solved, together: the chunk's buffers stay in the L1 cache
+# the most pairs a chunk gathers, then solves, together (a chunk ends at a particle's last pair). Its buffers are
+# allocated per chunk: 2048 (180 kB, in the L2 cache) took 0.96 of the pair kernel's time at 256 on Taylor-Green
+# dx = 1/100 and the 100 x 100 cavity, in-process, as did 256 with the buffers allocated once per thread
+PAIR_BLOCK = 2048
 _STATE_ROWS = 8  # what _solve_block reads of a pair besides its shape: its two midpoint states, theta's floor, damping
 
 
