@@ -110,7 +110,7 @@ def test_the_slp_vectorised_kernels_leave_numba_s_setting_as_it_was():
     from numba.core import config
     sim = assemble(load_case("cases/ci/taylor_green_re100_dx50.toml", ["particles.spacing=0.05"]))
     before = config.SLP_VECTORIZE
-    sim.integrator.step(sim.initial, 1e-4)  # the derivative pass and the NAD bounds, each compiled with SLP
+    sim.integrator.step(sim.initial, 1e-4)  # the derivative pass, the NAD bounds and the rates, each compiled with SLP
     assert config.SLP_VECTORIZE == before
 
 

@@ -30,10 +30,11 @@ from .viscous import hessian_force
 
 def _compiled_with_slp(kernel):
     """kernel, compiled (when a call compiles it) with LLVM's SLP vectoriser, which numba leaves off by default
-    since it miscompiled some code (numba PR 8852). It packs the derivative pass's 21 independent sums, and the
-    bounds' six minima and maxima, into vector instructions without reordering any of them: the same bits, the
-    derivatives in 0.7 of the time and the bounds in 0.88 (Taylor-Green dx = 1/100 and the 100 x 100 cavity,
-    two threads). test_plane_tait holds both to the generic kernels bit for bit."""
+    since it miscompiled some code (numba PR 8852). It packs the derivative pass's 21 independent sums, the
+    bounds' six minima and maxima and the rates' three sums into vector instructions without reordering any of
+    them: the same bits, the derivatives in 0.7 of the time, the bounds in 0.88 and the rates in 0.93
+    (Taylor-Green dx = 1/100 and the 100 x 100 cavity, two threads). test_plane_tait holds them to the generic
+    kernels bit for bit."""
     @functools.wraps(kernel)
     def call(*args):
         previous = numba_config.SLP_VECTORIZE
@@ -536,6 +537,7 @@ def rate_weights(start, index, disp, dist, gradw, V):
     return signed, zero_order
 
 
+@_compiled_with_slp
 @nb.njit(cache=True, parallel=True)
 def rates(active, start, entry_pair, signed_weight, zero_order, fields, body_force, rates_out, flux, viscous,
           update):
