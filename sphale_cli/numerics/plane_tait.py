@@ -158,24 +158,9 @@ def derivatives(fit_start, fit_index, grad_w, hess_w, start, index, viscous_hess
         hess[i, 2, 0] = h20
         hess[i, 2, 1] = h21
         hess[i, 2, 2] = h22
-        taylor[i, _u(0)] = f0
-        taylor[i, _u(1)] = f1
-        taylor[i, _u(2)] = f2
-        taylor[i, _u(4)] = g00
-        taylor[i, _u(5)] = g10
-        taylor[i, _u(6)] = g20
-        taylor[i, _u(8)] = g01
-        taylor[i, _u(9)] = g11
-        taylor[i, _u(10)] = g21
-        taylor[i, _u(12)] = h00
-        taylor[i, _u(13)] = h10
-        taylor[i, _u(14)] = h20
-        taylor[i, _u(16)] = h01
-        taylor[i, _u(17)] = h11
-        taylor[i, _u(18)] = h21
-        taylor[i, _u(20)] = h02
-        taylor[i, _u(21)] = h12
-        taylor[i, _u(22)] = h22
+        _store_row(taylor, i, 0, f0, g00, g01, h00, h01, h02)
+        _store_row(taylor, i, 1, f1, g10, g11, h10, h11, h12)
+        _store_row(taylor, i, 2, f2, g20, g21, h20, h21, h22)
         if with_viscous:
             velocity_hessian[i, 0, 0] = v10
             velocity_hessian[i, 0, 1] = v11
@@ -313,15 +298,14 @@ TAYLOR_COLUMNS = 24
 
 
 @nb.njit(cache=True, inline="always")
-def _taylor_row(prim, grad, hess, i, with_hessian, taylor):
-    for v in range(3):
-        taylor[i, v] = prim[i, v]
-        taylor[i, 4 + v] = grad[i, v, 0]
-        taylor[i, 8 + v] = grad[i, v, 1]
-        if with_hessian:
-            taylor[i, 12 + v] = hess[i, v, 0]
-            taylor[i, 16 + v] = hess[i, v, 1]
-            taylor[i, 20 + v] = hess[i, v, 2]
+def _store_row(taylor, i, v, value, gx, gy, hxx, hxy, hyy):
+    """Primitive v of particle i with its gradient and Hessian into its Taylor row (_row_coefficients reads it)."""
+    taylor[i, _u(v)] = value
+    taylor[i, _u(4 + v)] = gx
+    taylor[i, _u(8 + v)] = gy
+    taylor[i, _u(12 + v)] = hxx
+    taylor[i, _u(16 + v)] = hxy
+    taylor[i, _u(20 + v)] = hyy
 
 
 @nb.njit(cache=True)
@@ -330,7 +314,12 @@ def taylor_rows(prim, grad, hess, lo, taylor):
     whole of an order-2 scene's, whose derivatives the fast derivative pass does not form (no Hessian then)."""
     with_hessian = hess.shape[2] > 0
     for i in range(lo, prim.shape[0]):
-        _taylor_row(prim, grad, hess, i, with_hessian, taylor)
+        for v in range(3):
+            if with_hessian:
+                _store_row(taylor, i, v, prim[i, v], grad[i, v, 0], grad[i, v, 1], hess[i, v, 0], hess[i, v, 1],
+                           hess[i, v, 2])
+            else:
+                _store_row(taylor, i, v, prim[i, v], grad[i, v, 0], grad[i, v, 1], 0.0, 0.0, 0.0)
 
 
 @nb.njit(cache=True, inline="always")
@@ -353,6 +342,14 @@ def _expand_row(taylor, i, d0, d1, q0, q1, q2, order):
 
 
 @nb.njit(cache=True, inline="always")
+def _half_step(shape, p):
+    """Pair p's half displacement and its quadratic terms, as _expand takes them (d, q)."""
+    d0 = shape[2, p]
+    d1 = shape[3, p]
+    return d0, d1, 0.5 * d0 * d0, d0 * d1, 0.5 * d1 * d1
+
+
+@nb.njit(cache=True, inline="always")
 def _gather_chunk(pair_start, second, shape, ppd, taylor, first, end, low_mach, top_order, mach_floor,
                   viscous_damping, n_fluid_u, third, states):
     """The midpoint states of the pairs of particles first..end into states (_STATE_ROWS x the chunk's pairs),
@@ -361,8 +358,6 @@ def _gather_chunk(pair_start, second, shape, ppd, taylor, first, end, low_mach, 
     its own over the particle's pairs, its Taylor data held in registers, which the compiler vectorises across
     the pairs; the second particle's data is gathered pair by pair."""
     lo = pair_start[first]
-    half_x = shape[2]
-    half_y = shape[3]
     for particle in range(first, end):
         i = _u(particle)
         r0, gr0, gr1, hr0, hr1, hr2 = _row_coefficients(taylor, i, 0)
@@ -371,11 +366,7 @@ def _gather_chunk(pair_start, second, shape, ppd, taylor, first, end, low_mach, 
         for pair in range(pair_start[i], pair_start[i + _u(1)]):
             p = _u(pair)
             b = _u(pair - lo)
-            d0 = half_x[p]
-            d1 = half_y[p]
-            q0 = 0.5 * d0 * d0
-            q1 = d0 * d1
-            q2 = 0.5 * d1 * d1
+            d0, d1, q0, q1, q2 = _half_step(shape, p)
             order = 3 if third else min(ppd[i], ppd[_u(second[p])])
             states[0, b] = _expand(r0, gr0, gr1, hr0, hr1, hr2, d0, d1, q0, q1, q2, order)
             states[1, b] = _expand(r1, gu0, gu1, hu0, hu1, hu2, d0, d1, q0, q1, q2, order)
@@ -386,11 +377,7 @@ def _gather_chunk(pair_start, second, shape, ppd, taylor, first, end, low_mach, 
             p = _u(pair)
             b = _u(pair - lo)
             j = _u(second[p])
-            d0 = half_x[p]
-            d1 = half_y[p]
-            q0 = 0.5 * d0 * d0
-            q1 = d0 * d1
-            q2 = 0.5 * d1 * d1
+            d0, d1, q0, q1, q2 = _half_step(shape, p)
             order = 3 if third else min(ppd[i], ppd[j])
             rho, u, v = _expand_row(taylor, j, -d0, -d1, q0, q1, q2, order)
             states[3, b] = rho
@@ -462,11 +449,7 @@ def pair_fluxes(ppd, pairs, n_fluid, taylor, slip, physics, flux):
                     if j < n_fluid_u:
                         continue
                     b = _u(pair - lo)
-                    d0 = shape[2, p]
-                    d1 = shape[3, p]
-                    q0 = 0.5 * d0 * d0
-                    q1 = d0 * d1
-                    q2 = 0.5 * d1 * d1
+                    d0, d1, q0, q1, q2 = _half_step(shape, p)
                     order = 3 if all_third else min(ppd[i], ppd[j])
                     g = j - n_fluid_u
                     rS = _taylor(prim_slip, grad_slip, hess_slip, g, 0, -d0, -d1, q0, q1, q2, order)
