@@ -25,7 +25,7 @@ from .pairs import pair_kernels, reverse_entries, scaled_kernels
 from .preconditioning import precondition_rates, wave_speed
 from .rates import compute_rates, pair_fluxes
 from .smoothing import smooth_rates, smoothing_neighbours
-from .state import primitives
+from .state import fields_of, primitives
 from .viscous import (CORRECTED, HESSIAN, PAPER, QUARTIC_STIFFNESS_LIMIT, add_rows, gradient_correction,
                       hessian_viscous_rates, stress_divergence_norms, viscous_rates, viscous_spectral_radius)
 
@@ -369,6 +369,10 @@ class Integrator:
         # the moving geometry last built and the state it is of: stable_dt and the step's first stage (and a
         # snapshot's ghosts) read the same state, so its neighbour search runs once
         self._moving_geometry = (None, None)
+        # likewise the U, prim, p and c of the state last read: stable_dt's are the step's first stage's
+        self._fields = (None, None)
+        self._orders = (None, None)  # the geometry last staged and its rows' starting orders
+        self._everyone = np.arange(0)
         self._no_closing = np.zeros(0)
         n, nvar = state.VU.shape
         self.viscous = physics.viscosity > 0.0
@@ -495,8 +499,16 @@ class Integrator:
         hessian = carried.get("lagged_velocity_hessian")
         self._wall_hessian = None if hessian is None else np.array(hessian, dtype=float)
 
+    def fields(self, state: ParticleState) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """U, prim, p and c of state's particles."""
+        read_for, fields = self._fields
+        if read_for is not state:
+            fields = fields_of(state.VU, state.V, self.physics.eos_kind, self.physics.eos)
+            self._fields = (state, fields)
+        return fields
+
     def stable_dt(self, state: ParticleState, cfl: float, viscous_cfl: float) -> float:
-        prim, _, c = primitives(state.U, self.physics.eos_kind, self.physics.eos)
+        _, prim, _, c = self.fields(state)
         h = smoothing_length(state.V, self.physics.beta, self.physics.dim)
         closing = self._no_closing
         if self.fixed_geometry is None:
@@ -551,10 +563,9 @@ class Integrator:
         timer = self.timer
         geo = self.geometry(yk)
         n = yk.V.size
-        Uk = yk.U
         ghosts = geo.ghosts
         with timer("mls_derivatives"):
-            prim, p, c = primitives(Uk, self.physics.eos_kind, self.physics.eos)
+            Uk, prim, p, c = self.fields(yk)
             V_all = yk.V
             bend = None
             if ghosts is not None and self.physics.bent_walls and self.with_hessian:
@@ -566,14 +577,14 @@ class Integrator:
             if ghosts is not None:
                 prim, U_all, V_all, p, c = extend_fields(ghosts, prim, Uk, yk.V, p, c, self.energy, bend)
             slopes, slip, viscous_grad, velocity_hessian = self._slopes(geo, prim, n, bend)
-        ppd = np.where(geo.mls_ok, self.top_order, self.lowest_order).astype(np.int8)
-        if ghosts is not None:
-            ppd = np.concatenate([ppd, ppd[ghosts.source]])
+        ppd = self._starting_orders(geo)
         U_read = Uk if ghosts is None else U_all
         fields = (prim, U_read, V_all, p, c)
         rates = (self._dVU, self._dV, self._dx)
         out = ParticleState(np.empty_like(yk.x), np.empty_like(yk.V), np.empty_like(yk.VU))
-        everyone = np.arange(n)
+        if self._everyone.size != n:
+            self._everyone = np.arange(n)
+        everyone = self._everyone
 
         # where the fast path's derivative pass gave the velocity Hessian, its rates pass forms the viscous rows
         viscous_in_rates = velocity_hessian is not None
@@ -640,6 +651,16 @@ class Integrator:
                 # again), so only those at the lowest order are left
                 unchecked = np.flatnonzero(ppd[:n] <= self.lowest_order)
         return out, ppd[:n], extra, unchecked
+
+    def _starting_orders(self, geo: Geometry) -> np.ndarray:
+        """Each row's order at a stage's start, the ghosts' their sources': a fresh array, which MOOD lowers."""
+        built_for, orders = self._orders
+        if built_for is not geo:
+            orders = np.where(geo.mls_ok, self.top_order, self.lowest_order).astype(np.int8)
+            if geo.ghosts is not None:
+                orders = np.concatenate([orders, orders[geo.ghosts.source]])
+            self._orders = (geo, orders)
+        return orders.copy()
 
     def _mood_loop(self, evaluate, everyone: np.ndarray, out: ParticleState, ppd: np.ndarray, geo: Geometry, lower,
                    upper, shift) -> int:

@@ -19,30 +19,52 @@ def pressure_and_sound_speed(rho, u2, energy_column, eos_kind, eos):
     return tait_pressure_and_sound_speed(rho, eos)
 
 
+@nb.njit(cache=True, inline="always")
+def _primitive_row(U, i, eos_kind, eos, prim, p, c):
+    """Row i of prim, p and c from row i of U."""
+    nvar = U.shape[1]
+    energy = eos_kind == STIFFENED
+    dim = nvar - 2 if energy else nvar - 1
+    rho = U[i, 0]
+    prim[i, 0] = rho
+    u2 = 0.0
+    for d in range(dim):
+        ud = U[i, 1 + d] / rho
+        prim[i, 1 + d] = ud
+        u2 += ud * ud
+    pi, ci = pressure_and_sound_speed(rho, u2, U[i, nvar - 1] if energy else 0.0, eos_kind, eos)
+    if energy:
+        prim[i, nvar - 1] = pi
+    p[i] = pi
+    c[i] = ci
+
+
 @nb.njit(cache=True, parallel=True)
 def primitives(U, eos_kind, eos):
     """prim (N x nprim), pressure (N), sound speed (N) from conservative U."""
     n, nvar = U.shape
-    energy = eos_kind == STIFFENED
-    dim = nvar - 2 if energy else nvar - 1
-    nprim = nvar
-    prim = np.empty((n, nprim))
+    prim = np.empty((n, nvar))
     p = np.empty(n)
     c = np.empty(n)
     for i in nb.prange(n):
-        rho = U[i, 0]
-        prim[i, 0] = rho
-        u2 = 0.0
-        for d in range(dim):
-            ud = U[i, 1 + d] / rho
-            prim[i, 1 + d] = ud
-            u2 += ud * ud
-        pi, ci = pressure_and_sound_speed(rho, u2, U[i, nvar - 1] if energy else 0.0, eos_kind, eos)
-        if energy:
-            prim[i, nvar - 1] = pi
-        p[i] = pi
-        c[i] = ci
+        _primitive_row(U, i, eos_kind, eos, prim, p, c)
     return prim, p, c
+
+
+@nb.njit(cache=True, parallel=True)
+def fields_of(VU, V, eos_kind, eos):
+    """U = VU / V (N x nvar), then primitives(U), in one pass: numpy's broadcast division alone took 48 us at
+    10,000 particles (its inner loop is three long), half of what the primitives take."""
+    n, nvar = VU.shape
+    U = np.empty((n, nvar))
+    prim = np.empty((n, nvar))
+    p = np.empty(n)
+    c = np.empty(n)
+    for i in nb.prange(n):
+        for v in range(nvar):
+            U[i, v] = VU[i, v] / V[i]
+        _primitive_row(U, i, eos_kind, eos, prim, p, c)
+    return U, prim, p, c
 
 
 def conservative_from_primitive(rho, velocity, pressure, eos_kind, eos):
