@@ -10,6 +10,10 @@ SCENES = {
     # walls, a moving lid, slip images, bent ghosts, the low-Mach flux with viscous damping, and MOOD
     # dropping the lid corners to order 1 (mixed orders in the pair loop)
     "cavity, MOOD on": ("cases/ci/cavity_re100.toml", ["particles.count=[12, 12]", "mood.enabled=true"]),
+    # the NAD bounds merged with the step's start in the fused bounds-and-detection pass, MOOD flagging
+    "cavity, MOOD on, step-start bounds": ("cases/ci/cavity_re100.toml",
+                                           ["particles.count=[12, 12]", "mood.enabled=true",
+                                            'mood.nad_bounds="stage_and_step"']),
     # the paper's scheme: plain Rusanov, eq. 9 viscous terms, straight ghosts
     "cavity, the paper's scheme": ("cases/ci/cavity_re100.toml",
                                    ["particles.count=[12, 12]", 'scheme.flux="rusanov"',
@@ -52,7 +56,7 @@ def test_the_fast_path_reproduces_the_generic_kernels_bit_for_bit(scene):
     generic, generic_fallbacks = advance(case_file, overrides, False)
     assert np.array_equal(fast, generic)
     assert fast_fallbacks == generic_fallbacks
-    if scene == "cavity, MOOD on":
+    if scene.startswith("cavity, MOOD on"):
         assert fast_fallbacks > 0  # the mixed-order branches were exercised
 
 

@@ -389,6 +389,7 @@ class Integrator:
         self._correction, self._corrected_for = None, None
         self._wall_hessian = None  # last stage's velocity Hessian: the bent wall ghosts (physics.bent_walls)
         self._step_start_bounds = None  # (geometry, lower, upper) of the step's first stage (mood.nad_bounds)
+        self._no_bounds = (np.zeros((0, nvar)), np.zeros((0, nvar)))  # plane_tait.nad_check's, for no step-start bounds
         self._dVU = np.zeros((n, nvar))
         self._dV = np.zeros(n)
         self._dx = np.zeros((n, physics.dim))
@@ -643,9 +644,10 @@ class Integrator:
         unchecked = None
         if self.mood.enabled and self.top_order > self.lowest_order:
             with timer("mood_detect"):
-                lower, upper = self._nad_bounds(geo, U_read, y0, yk, a0, bend)
                 shift = self._source_shift(prim[:n], a1 * stage_dt, Uk.shape[1])
-            extra = self._mood_loop(evaluate, everyone, out, ppd, geo, lower, upper, shift)
+                lower, upper, flagged = self._bounds_and_detection(geo, U_read, y0, yk, a0, bend, out, ppd, shift,
+                                                                   everyone)
+            extra = self._mood_loop(evaluate, flagged, out, ppd, geo, lower, upper, shift)
             if self.mood.pad:
                 # the PAD has checked the final state of every particle it could still lower (a recomputed one
                 # again), so only those at the lowest order are left
@@ -662,20 +664,15 @@ class Integrator:
             self._orders = (geo, orders)
         return orders.copy()
 
-    def _mood_loop(self, evaluate, everyone: np.ndarray, out: ParticleState, ppd: np.ndarray, geo: Geometry, lower,
+    def _mood_loop(self, evaluate, flagged: np.ndarray, out: ParticleState, ppd: np.ndarray, geo: Geometry, lower,
                    upper, shift) -> int:
-        """MOOD's a posteriori loop over the stage's candidate out: detect the particles it does not admit, lower
-        their order (ppd, in place), evaluate their neighbourhoods again and check the candidates that changed,
-        until none is flagged; how many times it evaluated again."""
+        """MOOD's a posteriori loop over the stage's candidate out, from the particles the detectors flagged in it:
+        lower their order (ppd, in place), evaluate their neighbourhoods again and check the candidates that
+        changed, until none is flagged; how many times it evaluated again."""
         mood, timer, ghosts = self.mood, self.timer, geo.ghosts
         n = out.V.size
-        check = everyone
         extra = 0
         while True:
-            with timer("mood_detect"):
-                flagged = detect(check, ppd, self.lowest_order, out.VU, out.V, out.x, lower, upper,
-                                 mood.delta_abs, mood.delta_rel, shift, mood.pad, mood.nad,
-                                 self.physics.eos_kind, self.physics.eos)
             if flagged.size and mood.smooth_extrema:
                 with timer("mood_detect"):
                     flagged = self._not_smooth(flagged, out, geo, ghosts, lower, upper, shift)
@@ -688,6 +685,14 @@ class Integrator:
                 recompute = neighbourhood(flagged, geo.start, geo.index, n)
             check = evaluate(recompute, "mood_recompute")
             extra += 1
+            with timer("mood_detect"):
+                flagged = self._detect(check, out, ppd, lower, upper, shift)
+
+    def _detect(self, candidates: np.ndarray, out: ParticleState, ppd: np.ndarray, lower, upper, shift) -> np.ndarray:
+        """The particles among candidates whose state in out a detector flags (mood.detect)."""
+        mood = self.mood
+        return detect(candidates, ppd, self.lowest_order, out.VU, out.V, out.x, lower, upper, mood.delta_abs,
+                      mood.delta_rel, shift, mood.pad, mood.nad, self.physics.eos_kind, self.physics.eos)
 
     def _viscous_rows(self, geo: Geometry, V: np.ndarray, V_all: np.ndarray, prim: np.ndarray, slopes, viscous_grad,
                       everyone: np.ndarray) -> None:
@@ -706,23 +711,35 @@ class Integrator:
         viscous_rates(geo.start, geo.index, geo.disp, geo.dist, geo.gradw, V_all, prim, viscous_grad,
                       self.physics.viscosity, self.energy, correction, self._dVU_viscous)
 
-    def _nad_bounds(self, geo: Geometry, U_read: np.ndarray, y0: ParticleState, yk: ParticleState, a0: float, bend):
-        """The NAD's admissible range of each particle: the extrema of U over its neighbourhood, and, where
-        mood.nad_bounds takes in the step's start and the stage blends y0 back in, of y0's too."""
-        bounds = plane_tait.local_bounds if self.plane_tait else local_bounds
-        lower, upper = bounds(geo.start, geo.index, U_read)
-        if self.mood.nad_bounds_include_step_start:
-            if yk is y0:
-                # the step's first stage: its bounds are y0's, for the stages that blend y0 back in
-                self._step_start_bounds = (geo, lower, upper)
-            elif a0 > 0.0:
-                # the stage blends y0 back in: its admissible range spans both states' neighbourhoods
-                start_geo, lower0, upper0 = self._step_start_bounds
-                if start_geo is not geo:  # Lagrangian: y0 over this stage's neighbours
-                    lower0, upper0 = bounds(geo.start, geo.index, self._extended_conservative(y0, geo.ghosts, bend))
-                np.minimum(lower, lower0, out=lower)
-                np.maximum(upper, upper0, out=upper)
-        return lower, upper
+    def _bounds_and_detection(self, geo: Geometry, U_read: np.ndarray, y0: ParticleState, yk: ParticleState,
+                              a0: float, bend, out: ParticleState, ppd: np.ndarray, shift: np.ndarray,
+                              everyone: np.ndarray):
+        """The NAD's admissible range of each particle, the extrema of U over its neighbourhood (and, where
+        mood.nad_bounds takes in the step's start and the stage blends y0 back in, of y0's too), and the particles
+        of the stage's candidate out that a detector flags."""
+        mood = self.mood
+        step_start = None
+        if mood.nad_bounds_include_step_start and yk is not y0 and a0 > 0.0:
+            # the stage blends y0 back in: its admissible range spans both states' neighbourhoods
+            start_geo, lower0, upper0 = self._step_start_bounds
+            if start_geo is not geo:  # Lagrangian: y0 over this stage's neighbours
+                lower0, upper0 = local_bounds(geo.start, geo.index, self._extended_conservative(y0, geo.ghosts, bend))
+            step_start = (lower0, upper0)
+        if self.plane_tait:
+            lower, upper, flagged = plane_tait.nad_check(
+                geo.start, geo.index, U_read, self._no_bounds if step_start is None else step_start, ppd,
+                self.lowest_order, (out.VU, out.V, out.x), (mood.delta_abs, mood.delta_rel, shift, mood.pad, mood.nad),
+                self.physics.eos_kind, self.physics.eos)
+        else:
+            lower, upper = local_bounds(geo.start, geo.index, U_read)
+            if step_start is not None:
+                np.minimum(lower, step_start[0], out=lower)
+                np.maximum(upper, step_start[1], out=upper)
+            flagged = self._detect(everyone, out, ppd, lower, upper, shift)
+        if mood.nad_bounds_include_step_start and yk is y0:
+            # the step's first stage: its bounds are y0's, for the stages that blend y0 back in
+            self._step_start_bounds = (geo, lower, upper)
+        return lower, upper, flagged
 
     def _slopes(self, geo: Geometry, prim: np.ndarray, n: int, bend: np.ndarray | None):
         """MLS derivatives of prim (fluid rows, then the ghosts' by the chain rule), the ghosts' slip images, the

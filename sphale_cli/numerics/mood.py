@@ -86,36 +86,45 @@ def inadmissible(particles, VU, V, x, eos_kind, eos):
     return None if code == PAD_OK else (int(particle), PAD_REASONS[code])
 
 
+@nb.njit(cache=True, inline="always")
+def within_bounds(i, v, VU, V, lower, upper, delta_abs, delta_rel, source_shift):
+    """Whether variable v of particle i's state VU / V keeps to the relaxed bounds of eqs. 10-11 (not if NaN).
+
+    source_shift[v] widens them by the largest change a source term (body force) can make in
+    this stage: the maximum principle holds for transport and diffusion, not for a fluid that a
+    body force accelerates everywhere at once.
+    """
+    value = VU[i, v] / V[i]
+    delta = max(delta_abs[v], delta_rel * (upper[i, v] - lower[i, v])) + source_shift[v]
+    return lower[i, v] - delta <= value <= upper[i, v] + delta
+
+
+@nb.njit(cache=True, inline="always")
+def fails_detectors(i, ppd, lowest, VU, V, x, lower, upper, delta_abs, delta_rel, source_shift, use_pad, use_nad,
+                    eos_kind, eos):
+    """Whether particle i's order can still drop (ppd > lowest) and its state fails a detector."""
+    if ppd[i] <= lowest:
+        return False
+    if use_pad and admissibility(i, VU, V, x, eos_kind, eos) != PAD_OK:
+        return True
+    if use_nad:
+        for v in range(VU.shape[1]):
+            if not within_bounds(i, v, VU, V, lower, upper, delta_abs, delta_rel, source_shift):
+                return True
+    return False
+
+
 @nb.njit(cache=True, parallel=True)
 def detect(candidates, ppd, lowest, VU, V, x, lower, upper, delta_abs, delta_rel, source_shift, use_pad, use_nad,
            eos_kind, eos):
-    """Indices among candidates whose order can still drop (ppd > lowest) and whose state fails a detector.
-
-    source_shift[v] widens the NAD bounds by the largest change a source term (body force) can
-    make in this stage: the maximum principle holds for transport and diffusion, not for a
-    fluid that a body force accelerates everywhere at once.
-    """
+    """Indices among candidates that fails_detectors flags."""
     m = candidates.size
     # cleared in the loop, not by np.zeros (numerics/__init__.py): 0.75 of the kernel's former time at 10,000
     # particles, 0.61 at 2,500
     flag = np.empty(m, dtype=np.bool_)
-    nvar = VU.shape[1]
     for a in nb.prange(m):
-        flag[a] = False
-        i = candidates[a]
-        if ppd[i] <= lowest:
-            continue
-        if use_pad and admissibility(i, VU, V, x, eos_kind, eos) != PAD_OK:
-            flag[a] = True
-            continue
-        if use_nad:
-            for v in range(nvar):
-                value = VU[i, v] / V[i]
-                delta = max(delta_abs[v], delta_rel * (upper[i, v] - lower[i, v])) + source_shift[v]
-                # written so that NaN fails it too
-                if not (lower[i, v] - delta <= value <= upper[i, v] + delta):
-                    flag[a] = True
-                    break
+        flag[a] = fails_detectors(candidates[a], ppd, lowest, VU, V, x, lower, upper, delta_abs, delta_rel,
+                                  source_shift, use_pad, use_nad, eos_kind, eos)
     return candidates[flag]
 
 
@@ -153,9 +162,7 @@ def keep_unsmooth(flagged, VU, V, x, lower, upper, delta_abs, delta_rel, source_
             continue
         smooth = True
         for v in range(nvar):
-            value = VU[i, v] / V[i]
-            delta = max(delta_abs[v], delta_rel * (upper[i, v] - lower[i, v])) + source_shift[v]
-            if lower[i, v] - delta <= value <= upper[i, v] + delta:
+            if within_bounds(i, v, VU, V, lower, upper, delta_abs, delta_rel, source_shift):
                 continue
             for c in range(n_dir):
                 if n_dir == 3 and c == 1:

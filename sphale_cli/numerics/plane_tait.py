@@ -1,6 +1,6 @@
 """Fast paths of the per-pair kernels for the Eulerian 2D Tait scenes (all the viscous cases).
 
-The generic kernels (mls._apply, rates.pair_fluxes, rates.compute_rates, mood.local_bounds) loop over the
+The generic kernels (mls._apply, rates.pair_fluxes, rates.compute_rates, mood.local_bounds and detect) loop over the
 dimension and the variables through small scratch arrays, which the compiler keeps in
 memory. Here D = 2 and the primitives are (rho, u, v), so every state, slope and sum is a
 scalar it keeps in registers: the same arithmetic in the same order, so the results are
@@ -25,6 +25,7 @@ from numba.core import config as numba_config
 
 from .eos import tait_pressure_and_sound_speed, tait_water_pressure_and_sound_speed
 from .flux import RUSANOV_LOW_MACH
+from .mood import fails_detectors
 from .viscous import hessian_force
 
 
@@ -575,11 +576,21 @@ def rates(active, start, entry_pair, signed_weight, zero_order, fields, body_for
 
 @_compiled_with_slp
 @nb.njit(cache=True, parallel=True)
-def local_bounds(start, index, U):
-    """mood.local_bounds for U = (rho, rho u, rho v): min and max over the particle and its neighbours."""
+def nad_check(start, index, U, step_start, ppd, lowest, candidate, detectors, eos_kind, eos):
+    """mood.local_bounds for U = (rho, rho u, rho v), the stage's input, merged with step_start's bounds (lower,
+    upper; empty arrays for none) as integrate merges them, and in the same pass mood.detect over every particle
+    of the stage's candidate (VU, V, x), with detectors = (delta_abs, delta_rel, source_shift, use_pad, use_nad):
+    the bounds, and the particles flagged. One parallel loop where there were two: 0.89 of their time (Taylor-Green
+    dx = 1/100, two threads). The input is admissible, finite (integrate checks every stage's output), so the
+    merge's minima need no rule for NaN."""
+    VU, V, x = candidate
+    delta_abs, delta_rel, source_shift, use_pad, use_nad = detectors
+    lower0, upper0 = step_start
+    merge = lower0.shape[0] > 0
     n = start.size - 1
     lower = np.empty((n, 3))
     upper = np.empty((n, 3))
+    flag = np.empty(n, dtype=np.bool_)
     for particle in nb.prange(n):
         i = _u(particle)
         lo0 = hi0 = U[i, 0]
@@ -594,10 +605,19 @@ def local_bounds(start, index, U):
             hi1 = max(hi1, momentum_x)
             lo2 = min(lo2, momentum_y)
             hi2 = max(hi2, momentum_y)
+        if merge:
+            lo0 = min(lo0, lower0[i, 0])
+            lo1 = min(lo1, lower0[i, 1])
+            lo2 = min(lo2, lower0[i, 2])
+            hi0 = max(hi0, upper0[i, 0])
+            hi1 = max(hi1, upper0[i, 1])
+            hi2 = max(hi2, upper0[i, 2])
         lower[i, 0] = lo0
         lower[i, 1] = lo1
         lower[i, 2] = lo2
         upper[i, 0] = hi0
         upper[i, 1] = hi1
         upper[i, 2] = hi2
-    return lower, upper
+        flag[i] = fails_detectors(i, ppd, lowest, VU, V, x, lower, upper, delta_abs, delta_rel, source_shift, use_pad,
+                                  use_nad, eos_kind, eos)
+    return lower, upper, np.flatnonzero(flag)
