@@ -14,7 +14,9 @@ checkout's block over REV's, a second or less apart), and the report is their me
 whether the final VU and x of each scene hash the same in both.
 
 An earlier version ran whole processes in turn, each scene's 25 steps 10 s or more from the other side's: an A/A
-run of 6 such rounds gave medians of 0.95 to 1.045. This one's A/A medians: see docs/performance.md.
+run of 6 such rounds gave medians of 0.95 to 1.045. This one's A/A medians were 0.976 to 1.010 at 40 rounds and
+0.998 to 1.020 at 120: two processes of the same code differ by up to 2% by themselves, so ratios within 2% of 1
+are noise (docs/performance.md).
 """
 from __future__ import annotations
 
