@@ -25,7 +25,7 @@ from .pairs import pair_kernels, reverse_entries, scaled_kernels
 from .preconditioning import precondition_rates, wave_speed
 from .rates import compute_rates, pair_fluxes
 from .smoothing import smooth_rates, smoothing_neighbours
-from .state import fields_of, primitives
+from .state import fields_of
 from .viscous import (CORRECTED, HESSIAN, PAPER, QUARTIC_STIFFNESS_LIMIT, add_rows, gradient_correction,
                       hessian_viscous_rates, stress_divergence_norms, viscous_rates, viscous_spectral_radius)
 
@@ -372,9 +372,9 @@ class Integrator:
         # likewise the U, prim, p and c of the state last read: stable_dt's are the step's first stage's
         self._fields = (None, None)
         self._orders = (None, None)  # the geometry last staged and its rows' starting orders
-        self._everyone = np.arange(0)
         self._no_closing = np.zeros(0)
         n, nvar = state.VU.shape
+        self._everyone = np.arange(n)  # a stage's rows, all of them (the particle count is the integrator's)
         self.viscous = physics.viscosity > 0.0
         self._dVU_viscous = np.zeros((n, nvar)) if self.viscous else None
         self._no_correction = np.zeros((0, physics.dim, physics.dim))
@@ -484,8 +484,8 @@ class Integrator:
         if not self.walls:
             return None
         ghosts = self.geometry(state).ghosts
-        prim, p, c = primitives(state.U, self.physics.eos_kind, self.physics.eos)
-        prim_all, _, _, p_all, _ = extend_fields(ghosts, prim, state.U, state.V, p, c, self.energy)
+        U, prim, p, c = fields_of(state.VU, state.V, self.physics.eos_kind, self.physics.eos)
+        prim_all, _, _, p_all, _ = extend_fields(ghosts, prim, U, state.V, p, c, self.energy)
         n, d = state.V.size, self.physics.dim
         return {"ghost_position": ghosts.position, "ghost_density": prim_all[n:, 0],
                 "ghost_velocity": prim_all[n:, 1:1 + d], "ghost_pressure": p_all[n:],
@@ -501,7 +501,8 @@ class Integrator:
         self._wall_hessian = None if hessian is None else np.array(hessian, dtype=float)
 
     def fields(self, state: ParticleState) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """U, prim, p and c of state's particles."""
+        """U, prim, p and c of state's particles, kept for the state last read. Only a final state is read here:
+        MOOD's loop changes a stage's candidate in place, which stable_dt and the next stage read once it is done."""
         read_for, fields = self._fields
         if read_for is not state:
             fields = fields_of(state.VU, state.V, self.physics.eos_kind, self.physics.eos)
@@ -583,8 +584,6 @@ class Integrator:
         fields = (prim, U_read, V_all, p, c)
         rates = (self._dVU, self._dV, self._dx)
         out = ParticleState(np.empty_like(yk.x), np.empty_like(yk.V), np.empty_like(yk.VU))
-        if self._everyone.size != n:
-            self._everyone = np.arange(n)
         everyone = self._everyone
 
         # where the fast path's derivative pass gave the velocity Hessian, its rates pass forms the viscous rows
@@ -645,8 +644,7 @@ class Integrator:
         if self.mood.enabled and self.top_order > self.lowest_order:
             with timer("mood_detect"):
                 shift = self._source_shift(prim[:n], a1 * stage_dt, Uk.shape[1])
-                lower, upper, flagged = self._bounds_and_detection(geo, U_read, y0, yk, a0, bend, out, ppd, shift,
-                                                                   everyone)
+                lower, upper, flagged = self._bounds_and_detection(geo, U_read, y0, yk, a0, bend, out, ppd, shift)
             extra = self._mood_loop(evaluate, flagged, out, ppd, geo, lower, upper, shift)
             if self.mood.pad:
                 # the PAD has checked the final state of every particle it could still lower (a recomputed one
@@ -712,8 +710,7 @@ class Integrator:
                       self.physics.viscosity, self.energy, correction, self._dVU_viscous)
 
     def _bounds_and_detection(self, geo: Geometry, U_read: np.ndarray, y0: ParticleState, yk: ParticleState,
-                              a0: float, bend, out: ParticleState, ppd: np.ndarray, shift: np.ndarray,
-                              everyone: np.ndarray):
+                              a0: float, bend, out: ParticleState, ppd: np.ndarray, shift: np.ndarray):
         """The NAD's admissible range of each particle, the extrema of U over its neighbourhood (and, where
         mood.nad_bounds takes in the step's start and the stage blends y0 back in, of y0's too), and the particles
         of the stage's candidate out that a detector flags."""
@@ -735,7 +732,7 @@ class Integrator:
             if step_start is not None:
                 np.minimum(lower, step_start[0], out=lower)
                 np.maximum(upper, step_start[1], out=upper)
-            flagged = self._detect(everyone, out, ppd, lower, upper, shift)
+            flagged = self._detect(self._everyone, out, ppd, lower, upper, shift)
         if mood.nad_bounds_include_step_start and yk is y0:
             # the step's first stage: its bounds are y0's, for the stages that blend y0 back in
             self._step_start_bounds = (geo, lower, upper)
@@ -779,10 +776,9 @@ class Integrator:
 
     def _extended_conservative(self, state: ParticleState, ghosts, bend: np.ndarray | None) -> np.ndarray:
         """U of the fluid rows, then of the ghosts built from this state (as a stage builds them)."""
-        U = state.U
         if ghosts is None:
-            return U
-        prim, p, c = primitives(U, self.physics.eos_kind, self.physics.eos)
+            return state.U
+        U, prim, p, c = fields_of(state.VU, state.V, self.physics.eos_kind, self.physics.eos)
         return extend_fields(ghosts, prim, U, state.V, p, c, self.energy, bend)[1]
 
     def _not_smooth(self, flagged, candidate: ParticleState, geo: Geometry, ghosts, lower, upper, shift):

@@ -13,9 +13,9 @@ per-entry weights 2 V_j |grad W_ij| and the zero-order sums are computed once (r
 visits only the neighbours within the MLS fit's support (fit_entries), the viscous Hessian's all of them; and the rates
 pass also forms the viscous rows of the Hessian operator, from the velocity Hessian of the derivative pass, and
 the stage's update of VU, and the NAD's bounds come with the stage's first detection (nad_check), so a stage
-launches four parallel loops fewer (each launch wakes the sleeping OpenMP threads: numerics/__init__.py). The loops index unsigned (_u), which spares every access numba's test for a
-negative index. Anything else (1D, the stiffened gas, the Lagrangian frame, MOOD's recomputation of a few
-neighbourhoods) takes the generic kernels.
+launches four parallel loops fewer (each launch wakes the sleeping OpenMP threads: numerics/__init__.py). The
+loops index unsigned (_u), which spares every access numba's test for a negative index. Anything else (1D, the
+stiffened gas, the Lagrangian frame, MOOD's recomputation of a few neighbourhoods) takes the generic kernels.
 """
 import functools
 
