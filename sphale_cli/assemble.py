@@ -46,14 +46,14 @@ class Simulation:
 
     def fields(self, state: ParticleState, order: np.ndarray) -> dict[str, np.ndarray]:
         """The per-particle output fields of a snapshot."""
-        U = state.U
-        prim, p, _ = primitives(U, self.physics.eos_kind, self.physics.eos)
+        # the integrator's: the next step's stable_dt reads the same state's
+        U, prim, p, _ = self.integrator.fields(state)
         d = self.physics.dim
         out = {
             "position": state.x.copy(),
             "density": prim[:, 0].copy(),
             "velocity": prim[:, 1:1 + d].copy(),
-            "pressure": p,
+            "pressure": p.copy(),
             "volume": state.V.copy(),
             "order": order.astype(np.int8),
         }

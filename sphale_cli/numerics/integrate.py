@@ -484,7 +484,7 @@ class Integrator:
         if not self.walls:
             return None
         ghosts = self.geometry(state).ghosts
-        U, prim, p, c = fields_of(state.VU, state.V, self.physics.eos_kind, self.physics.eos)
+        U, prim, p, c = self.fields(state)
         prim_all, _, _, p_all, _ = extend_fields(ghosts, prim, U, state.V, p, c, self.energy)
         n, d = state.V.size, self.physics.dim
         return {"ghost_position": ghosts.position, "ghost_density": prim_all[n:, 0],
@@ -501,8 +501,10 @@ class Integrator:
         self._wall_hessian = None if hessian is None else np.array(hessian, dtype=float)
 
     def fields(self, state: ParticleState) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """U, prim, p and c of state's particles, kept for the state last read. Only a final state is read here:
-        MOOD's loop changes a stage's candidate in place, which stable_dt and the next stage read once it is done."""
+        """U, prim, p and c of state's particles, kept for the state last read: stable_dt, the step's first stage and
+        a snapshot's output read the same state, and none of them writes into the arrays. Only a final state is read
+        here: MOOD's loop changes a stage's candidate in place, which stable_dt and the next stage read once it is
+        done."""
         read_for, fields = self._fields
         if read_for is not state:
             fields = fields_of(state.VU, state.V, self.physics.eos_kind, self.physics.eos)
